@@ -1,0 +1,53 @@
+"""Forces on the linkage: side force, rod force, wheel forces (Eqs. 19-21, 30, 33),
+and the elastic travel stops (MODEL.md section 6).
+
+The axial piston force is ``F_P = F_k + F_c`` (gas spring plus damper). With
+friction coefficient mu on the cylinder wall (Eqs. 19-21)::
+
+    F_cs = (F_P - mu F_cs) tan(theta3)   ->  F_cs = F_P tan(theta3) / (1 + mu tan(theta3))
+    F_con = (F_P - mu F_cs) / cos(theta3)
+
+and the wheel force by the moment balance of the crank (Eqs. 30, 33) is
+``F_con L2 sin(theta2 - theta3) / (L1 cos theta_w) = (F_P - mu F_cs) G``, which
+is ``F_P G`` for the paper's mu = 0.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba.extending import register_jitable
+
+
+@register_jitable
+def side_force(F_P, theta3, mu):
+    """Signed side force of the piston on the cylinder wall F_cs [N] (Eqs. 19-20)."""
+    t = np.tan(theta3)
+    return F_P * t / (1.0 + mu * t)
+
+
+@register_jitable
+def rod_force(F_P, theta3, mu):
+    """Connecting-rod force F_con [N] (Eq. 21)."""
+    t = np.tan(theta3)
+    return (F_P - mu * F_P * t / (1.0 + mu * t)) / np.cos(theta3)
+
+
+@register_jitable
+def wheel_force(F, G, theta3, mu):
+    """Vertical wheel force [N] of an axial piston force F [N] (Eqs. 30, 33)."""
+    return F * G / (1.0 + mu * np.tan(theta3))
+
+
+@register_jitable
+def stop_force(w, L_JA, L_RE, k_stop):
+    """Force of the elastic travel stops on the wheel [N] (MODEL.md section 6).
+
+    ``k_stop (w - L_JA)`` beyond full jounce (positive), ``k_stop (w - L_RE)``
+    beyond full rebound (negative: it holds the wheel to the arm), zero between.
+    """
+    return k_stop * (np.maximum(w - L_JA, 0.0) + np.minimum(w - L_RE, 0.0))
+
+
+@register_jitable
+def stop_penetration(w, L_JA, L_RE):
+    """How far the wheel is past either stop [m] (zero inside the travel)."""
+    return np.maximum(np.maximum(w - L_JA, L_RE - w), 0.0)
