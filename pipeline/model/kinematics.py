@@ -12,6 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
+# Relative margin of |x| / L1 below 1: the arm at the vertical (G infinite) is out of reach.
+REACH_MARGIN = 1e-9
+
 
 @register_jitable
 def static_arm_angle(L1, x_static):
@@ -108,22 +111,22 @@ class Geometry:
         self.L1 = np.asarray(L1, dtype=float)
         self.L3 = np.asarray(L3, dtype=float)
         self.x_static = params.x_static
-        reach = (self.L_JA_height(params) <= self.L1) & (-params.x_static < self.L1)
-        self.valid = reach & (self.L1 > 0) & (self.L3 > 0)
-        L1s = np.where(self.valid, self.L1, 1.0)  # placeholder keeps arcsin finite
+        # The arm must reach static and full jounce short of the vertical.
+        margin = REACH_MARGIN * np.maximum(self.L1, 0.0)
+        reach = ((params.L_JA + params.x_static) < self.L1 - margin) & (-params.x_static < self.L1 - margin)
+        self.valid = reach & (self.L3 > 0)
+        L1s = np.where(self.valid, self.L1, 1.0)  # placeholder keeps arcsin finite, masked below
+        nan_if_invalid = lambda a: np.where(self.valid, a, np.nan)
         self.theta_ST = static_arm_angle(L1s, params.x_static)
         self.theta_FJ = jounce_rotation(L1s, params.x_static, params.L_JA)
-        self.L2 = crank_length(L1s, params.x_static, params.L_JA, params.N, params.P_ni, params.A_o)
-        self.h = self.L2 * np.cos(0.5 * self.theta_FJ)  # Eq. 1
-        self.beta1 = np.arcsin(self.h / self.L2)  # Eq. 2
+        L2 = crank_length(L1s, params.x_static, params.L_JA, params.N, params.P_ni, params.A_o)
+        self.h = L2 * np.cos(0.5 * self.theta_FJ)  # Eq. 1
+        self.beta1 = np.arcsin(self.h / L2)  # Eq. 2
         self.beta2 = self.beta1 + self.theta_FJ  # Eq. 3
-        self.r1_static = self.L2 * np.cos(self.beta2) + self.L3
-        self.L2 = np.where(self.valid, self.L2, np.nan)
-
-    @staticmethod
-    def L_JA_height(params):
-        """Wheel height above the pivot line at full jounce [m]."""
-        return params.L_JA + params.x_static
+        self.r1_static = L2 * np.cos(self.beta2) + self.L3
+        self.L2 = L2
+        for name in ("theta_ST", "theta_FJ", "L2", "h", "beta1", "beta2", "r1_static"):
+            setattr(self, name, nan_if_invalid(getattr(self, name)))
 
     def state(self, w):
         """Kinematic state at wheel travel ``w`` (broadcast against the batch).
@@ -141,7 +144,7 @@ class Geometry:
         with np.errstate(invalid="ignore"):
             theta2 = crank_angle(w, self.L1, self.x_static, self.beta2, self.theta_ST)
             e = rod_offset(theta2, self.L2, self.h)
-            reach = (np.abs(s) < 1.0) & (e * e < self.L3 * self.L3) & self.valid
+            reach = (np.abs(s) < 1.0 - REACH_MARGIN) & (e * e < self.L3 * self.L3) & self.valid
             theta_w = np.arcsin(s)
             r1 = piston_position(theta2, self.L2, self.L3, self.h)
             theta3 = rod_angle(theta2, self.L2, self.L3, self.h)

@@ -12,6 +12,7 @@ passed as arrays so that one call evaluates a batch of designs.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 #: Names of the five design variables, in the order of a design array.
@@ -108,6 +109,10 @@ class ISUParameters:
     check_valve: str = "compression"
 
     def __post_init__(self):
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.type == "float" and not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f"parameter {f.name}={value!r}: must be a finite number")
         positive = ("V_ni", "P_ni", "L_JA", "A_o", "A_g", "g", "N", "R", "M",
                     "gamma", "rho", "Cz", "Cd", "k_stop")
         for name in positive:

@@ -81,7 +81,7 @@ def _forces(t, xs, vs, p, tab_lnp):
     L1 = p[C_L1]
     L2 = p[C_L2]
     s = (w + p[C_XST]) / L1
-    if s >= 1.0 or s <= -1.0:
+    if abs(s) >= 1.0 - _kin.REACH_MARGIN:
         return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ARM_VERTICAL
     theta2 = _kin.crank_angle(w, L1, p[C_XST], p[C_BETA2], p[C_THST])
     e = _kin.rod_offset(theta2, L2, p[C_H])
@@ -427,13 +427,13 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
 
     P = np.zeros((m, N_COLS))
     P[:, C_L1] = np.where(geom.valid, L1, 1.0)
-    P[:, C_L2] = np.nan_to_num(geom.L2, nan=0.1)
+    P[:, C_L2] = np.nan_to_num(geom.L2, nan=0.1)  # failed rows are never integrated
     P[:, C_L3] = L3
-    P[:, C_H] = geom.h
-    P[:, C_BETA2] = geom.beta2
-    P[:, C_THST] = geom.theta_ST
+    P[:, C_H] = np.nan_to_num(geom.h)
+    P[:, C_BETA2] = np.nan_to_num(geom.beta2)
+    P[:, C_THST] = np.nan_to_num(geom.theta_ST)
     P[:, C_XST] = params.x_static
-    P[:, C_R1S] = geom.r1_static
+    P[:, C_R1S] = np.nan_to_num(geom.r1_static)
     P[:, C_AO] = params.A_o
     P[:, C_EOS] = _gas.EOS_CODE[eos]
     P[:, C_GAMMA] = params.gamma
