@@ -1,0 +1,105 @@
+# The study of Sun, Chang, Kim, Appl. Sci. 2025 at road amplitude 0.2 m (MODEL.md section 7):
+# the wheel passes full jounce, designs ride on their stops and few or none meet RMS <= 25.
+# Run: make all CONFIG=configs/paper-a020.yaml
+run:
+  name: paper-a020        # artifacts go to data/paper-a020/
+  data_dir: data
+
+model:
+  eos: bb                 # bb (Beattie-Bridgeman) | ideal_isothermal | ideal_adiabatic | reference (CoolProp)
+  charge: recharged       # recharged | relevelled | sealed (MODEL.md section 3)
+  check_valve: compression  # the check valve opens in compression (Eq. 31 as printed)
+  parameters:             # Table A1 (override any ISUParameters field here)
+    V_ni: 1.230e-3        # gas volume at static [m^3]
+    P_ni: 145.0e+5        # gas pressure at static [Pa]
+    T_charge_C: 20.0      # charge temperature of relevelled / sealed [degC]
+    L_JA: 0.3630          # wheel travel to full jounce [m]
+    L_RE: -0.1200         # wheel travel to full rebound [m]
+    A_o: 6.4e-3           # oil piston area [m^2]
+    A_g: 6.4e-3           # gas piston area [m^2]
+    x_static: -0.163      # wheel height below the arm pivot at static [m]
+    g: 9.8                # gravity [m/s^2]
+    N: 2.94e+4            # static wheel load [N]
+    mu: 0.0               # piston/cylinder friction [-]
+    A0: 136.2             # Beattie-Bridgeman constants of N2 (kPa, m^3/kmol, K)
+    B0: 5.046e-2
+    a: 2.617e-2
+    b: -6.91e-3
+    c: 4.2e+4
+    R: 8.3145             # universal gas constant [kPa m^3/(kmol K)]
+    M: 28.013             # molar mass of N2 [kg/kmol]
+    rho: 850.0            # oil density [kg/m^3]
+    Cz: 0.7               # discharge coefficient, orifices [-]
+    Cd: 0.6               # discharge coefficient, check valve [-]
+    k_stop: 1.0e+7        # travel-stop stiffness at the wheel [N/m] (not in the paper; MODEL.md section 6)
+  ride:
+    max_step_s: 1.0e-3    # largest RK4 step [s]
+    min_steps_per_period: 200
+    max_time_s: 300.0     # cap on simulated time per run [s]
+    max_orbit: 8          # longest steady-state orbit searched [forcing periods]
+    window_orbits: 5      # reporting window [orbits]
+    rms_rtol: 1.0e-4      # per-period RMS periodic to this relative tolerance
+    state_tol: 1.0e-6     # phase-0 state periodic to this (scaled) tolerance
+    shooting: true        # Newton shooting onto the orbit the start from rest approaches
+
+study:
+  temperatures_C: [20, 70, 120]
+  frequencies_Hz: [1, 2, 3]
+  amplitude_m: 0.2        # the amplitude that reproduces the paper's baseline RMS (MODEL.md section 7)
+  robustness_weight: 3.0  # lambda in f1 = mu_RMS + lambda sigma_RMS
+  deviation: population   # population | sample standard deviation
+  rms_limit_m_s2: 25.0    # every condition's RMS acceleration <= this
+  L2_min_m: 0.13          # installation limits of the derived crank length
+  L2_max_m: 0.19
+
+design_space:             # bounds (the paper gives none; these bracket its baseline and optimum)
+  L1: [0.35, 0.60]        # crank-arm length [m]
+  L3: [0.20, 0.36]        # connecting-rod length [m]
+  Dz: [0.002, 0.006]      # orifice diameter [m]
+  Dd: [0.004, 0.012]      # check-valve diameter [m]
+  n: [2, 5]               # number of orifices (integer)
+
+sample:
+  n_samples: 380
+  method: scipy-lhs       # scipy-lhs (random-cd optimised) | smt-ese | smt-maximin
+  seed: 2025
+
+simulate:
+  n_jobs: 2
+  batch_size: 10          # designs per worker call (x 9 conditions)
+  backend: loky           # loky (this machine) | dask (a dask.distributed cluster)
+  scheduler_address: null # e.g. tcp://scheduler-host:8786 with backend: dask
+  max_failed_share: 0.9   # most designs ride on their stops here; few or none are feasible
+  progress: true
+
+fit:
+  candidates: [kriging, rbf, rbf_regularized, quadratic]
+  responses: [f1, f2, max_rms]
+  test_fraction: 0.2
+  cv_folds: 5
+  criterion: r2           # r2 | rmse, on the held-out test split
+  log_responses: false
+  seed: 2025
+
+sensitivity:
+  n_base: 4096            # scipy.stats.sobol_indices n (a power of two)
+  n_resamples: 200        # bootstrap resamples for the confidence intervals
+  confidence: 0.95
+  seed: 2025
+
+optimize:
+  pop_size: 100
+  n_gen: 200
+  seed: 2025
+  selection: knee         # knee | weighted | f1_bound | f2_bound
+  weights: [0.5, 0.5]
+  bound: null
+  polish: slsqp           # slsqp | nelder-mead | none
+
+verify:
+  verify_front: true
+
+report:
+  figure_dpi: 110
+  trajectory_amplitude_m: 0.2   # Figs. 10-11 of the paper use 0.2 m
+  trajectory_frequency_Hz: 3.0

@@ -1,0 +1,359 @@
+"""The study's configuration: YAML, one section per stage, validated once here.
+
+Everything downstream receives typed sections; nothing else reads YAML. A
+bad value raises :class:`ConfigError` with one line naming the key, the value
+and what is allowed; the CLI prints it and exits with code 2.
+"""
+from __future__ import annotations
+
+import copy
+import difflib
+import hashlib
+import json
+from pathlib import Path
+from typing import Literal, Optional
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from .model.parameters import (CHARGE_CHOICES, CHECK_VALVE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES,
+                               ISUParameters)
+from .model.ride import RideSettings
+from .model.study import StudySettings
+
+STAGES = ("sample", "simulate", "fit", "sensitivity", "optimize", "verify", "report")
+
+# Which sections each stage's outputs depend on (its lineage): a stage refuses
+# inputs whose lineage differs from the current config's.
+LINEAGE = {
+    "sample": ("design_space", "sample"),
+    "simulate": ("design_space", "sample", "model", "study", "simulate.max_failed_share"),
+    "fit": ("design_space", "sample", "model", "study", "simulate.max_failed_share", "fit"),
+    "sensitivity": ("design_space", "sample", "model", "study", "simulate.max_failed_share", "fit", "sensitivity"),
+    "optimize": ("design_space", "sample", "model", "study", "simulate.max_failed_share", "fit", "optimize"),
+    "verify": ("design_space", "sample", "model", "study", "simulate.max_failed_share", "fit", "optimize", "verify"),
+}
+
+
+class ConfigError(ValueError):
+    """A configuration value that is not allowed (one line, names key, value and what is allowed)."""
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RunSection(_Section):
+    name: Optional[str] = None  # run folder under data_dir; default: the config file's stem
+    data_dir: str = "data"
+
+
+class RideSection(_Section):
+    max_step_s: float = Field(1e-3, gt=0)
+    min_steps_per_period: int = Field(200, ge=8)
+    max_time_s: float = Field(300.0, gt=0)
+    max_orbit: int = Field(8, ge=1, le=32)
+    window_orbits: int = Field(5, ge=1)
+    rms_rtol: float = Field(1e-4, gt=0, lt=1)
+    state_tol: float = Field(1e-6, gt=0, lt=1)
+    shooting: bool = True
+
+    def settings(self) -> RideSettings:
+        return RideSettings(max_step=self.max_step_s, min_steps_per_period=self.min_steps_per_period,
+                            max_time=self.max_time_s, max_orbit=self.max_orbit, window_orbits=self.window_orbits,
+                            rms_rtol=self.rms_rtol, state_tol=self.state_tol, shooting=self.shooting)
+
+
+class ModelSection(_Section):
+    eos: Literal[EOS_CHOICES] = "bb"
+    charge: Literal[CHARGE_CHOICES] = "recharged"
+    check_valve: Literal[CHECK_VALVE_CHOICES] = "compression"
+    parameters: dict[str, float] = Field(default_factory=dict)  # overrides of Table A1 (ISUParameters fields)
+    ride: RideSection = RideSection()
+
+    @field_validator("parameters")
+    @classmethod
+    def _known_parameters(cls, v):
+        names = [n for n in ISUParameters.field_names() if n not in ("charge", "check_valve")]
+        for key in v:
+            if key not in names:
+                close = difflib.get_close_matches(key, names, n=3)
+                hint = f"; did you mean {', '.join(close)}?" if close else f"; allowed: {', '.join(names)}"
+                raise ValueError(f"unknown parameter {key!r}{hint}")
+        try:
+            ISUParameters(**v)
+        except ValueError as e:
+            raise ValueError(str(e)) from None
+        return v
+
+    def isu_parameters(self) -> ISUParameters:
+        return ISUParameters(charge=self.charge, check_valve=self.check_valve, **self.parameters)
+
+
+class StudySection(_Section):
+    temperatures_C: list[float] = Field(default_factory=lambda: [20.0, 70.0, 120.0], min_length=1)
+    frequencies_Hz: list[float] = Field(default_factory=lambda: [1.0, 2.0, 3.0], min_length=1)
+    amplitude_m: float = Field(0.05, gt=0)
+    robustness_weight: float = Field(3.0, ge=0)  # lambda in f1 = mu + lambda sigma
+    deviation: Literal["population", "sample"] = "population"
+    rms_limit_m_s2: float = Field(25.0, gt=0)
+    L2_min_m: float = Field(0.13, gt=0)
+    L2_max_m: float = Field(0.19, gt=0)
+
+    @field_validator("frequencies_Hz")
+    @classmethod
+    def _positive_f(cls, v):
+        for f in v:
+            if not f > 0:
+                raise ValueError(f"frequency {f}: must be > 0 Hz")
+        return v
+
+    @field_validator("temperatures_C")
+    @classmethod
+    def _above_zero_K(cls, v):
+        for T in v:
+            if not T > -273.15:
+                raise ValueError(f"temperature {T}: must be above -273.15 degC")
+        return v
+
+    @model_validator(mode="after")
+    def _l2_order(self):
+        if not self.L2_min_m < self.L2_max_m:
+            raise ValueError(f"L2_min_m={self.L2_min_m} must be below L2_max_m={self.L2_max_m}")
+        return self
+
+    def settings(self) -> StudySettings:
+        return StudySettings.grid(self.temperatures_C, self.frequencies_Hz, self.amplitude_m,
+                                  robustness_weight=self.robustness_weight, deviation=self.deviation,
+                                  rms_limit=self.rms_limit_m_s2, L2_min=self.L2_min_m, L2_max=self.L2_max_m)
+
+
+class DesignSpaceSection(_Section):
+    """Bounds of the design variables: L1, L3, Dz, Dd in m, n an integer count."""
+
+    L1: tuple[float, float] = (0.35, 0.60)
+    L3: tuple[float, float] = (0.20, 0.36)
+    Dz: tuple[float, float] = (0.002, 0.006)
+    Dd: tuple[float, float] = (0.004, 0.012)
+    n: tuple[int, int] = (2, 5)
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        for name in DESIGN_VARIABLES:
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                raise ValueError(f"{name}: lower bound {lo} must be below upper bound {hi}")
+            if not lo > 0:
+                raise ValueError(f"{name}: lower bound {lo} must be > 0")
+        return self
+
+    def bounds(self):
+        """(lower, upper) arrays in DESIGN_VARIABLES order."""
+        import numpy as np
+
+        lo = np.array([getattr(self, k)[0] for k in DESIGN_VARIABLES], dtype=float)
+        hi = np.array([getattr(self, k)[1] for k in DESIGN_VARIABLES], dtype=float)
+        return lo, hi
+
+
+class SampleSection(_Section):
+    n_samples: int = Field(380, gt=0)
+    method: Literal["scipy-lhs", "smt-ese", "smt-maximin"] = "scipy-lhs"
+    seed: int = 2025
+
+
+class SimulateSection(_Section):
+    n_jobs: int = Field(2, ge=1)
+    batch_size: int = Field(10, ge=1)  # designs per worker call
+    backend: Literal["loky", "dask"] = "loky"
+    scheduler_address: Optional[str] = None  # dask.distributed scheduler, e.g. tcp://10.0.0.5:8786
+    max_failed_share: float = Field(0.5, ge=0, le=1)
+    progress: bool = True
+
+    @model_validator(mode="after")
+    def _dask_address(self):
+        if self.backend == "dask" and not self.scheduler_address:
+            raise ValueError("backend 'dask' needs scheduler_address (e.g. tcp://host:8786)")
+        return self
+
+
+METAMODELS = ("kriging", "rbf", "rbf_regularized", "quadratic")
+
+
+class FitSection(_Section):
+    candidates: list[Literal[METAMODELS]] = Field(default_factory=lambda: list(METAMODELS), min_length=1)
+    responses: list[Literal["f1", "f2", "max_rms"]] = Field(default_factory=lambda: ["f1", "f2", "max_rms"],
+                                                             min_length=1)
+    test_fraction: float = Field(0.2, gt=0, lt=1)
+    cv_folds: int = Field(5, ge=2)
+    criterion: Literal["r2", "rmse"] = "r2"
+    log_responses: bool = False  # fit log(y) (positive responses spanning decades)
+    seed: int = 2025
+
+
+class SensitivitySection(_Section):
+    n_base: int = Field(4096, gt=0)  # scipy's n: a power of two
+    n_resamples: int = Field(200, ge=10)  # bootstrap resamples for the confidence intervals
+    confidence: float = Field(0.95, gt=0, lt=1)
+    seed: int = 2025
+
+    @field_validator("n_base")
+    @classmethod
+    def _power_of_two(cls, v):
+        if v & (v - 1):
+            raise ValueError(f"n_base={v}: must be a power of two (scipy.stats.sobol_indices)")
+        return v
+
+
+class OptimizeSection(_Section):
+    pop_size: int = Field(100, ge=4)
+    n_gen: int = Field(200, ge=1)
+    seed: int = 2025
+    selection: Literal["knee", "weighted", "f1_bound", "f2_bound"] = "knee"
+    weights: tuple[float, float] = (0.5, 0.5)  # for "weighted", on objectives normalised over the front
+    bound: Optional[float] = None  # for "f1_bound" / "f2_bound": minimise the other objective under it
+    polish: Literal["slsqp", "nelder-mead", "none"] = "slsqp"
+
+    @model_validator(mode="after")
+    def _bound_given(self):
+        if self.selection.endswith("_bound") and self.bound is None:
+            raise ValueError(f"selection {self.selection!r} needs 'bound'")
+        return self
+
+
+class VerifySection(_Section):
+    verify_front: bool = True  # also run the full model at every Pareto point
+
+
+class ReportSection(_Section):
+    figure_dpi: int = Field(110, ge=50, le=600)
+    trajectory_amplitude_m: float = Field(0.2, gt=0)  # Figs. 10-11 use 0.2 m in the paper
+    trajectory_frequency_Hz: float = Field(3.0, gt=0)
+
+
+class Config(_Section):
+    run: RunSection = RunSection()
+    model: ModelSection = ModelSection()
+    study: StudySection = StudySection()
+    design_space: DesignSpaceSection = DesignSpaceSection()
+    sample: SampleSection = SampleSection()
+    simulate: SimulateSection = SimulateSection()
+    fit: FitSection = FitSection()
+    sensitivity: SensitivitySection = SensitivitySection()
+    optimize: OptimizeSection = OptimizeSection()
+    verify: VerifySection = VerifySection()
+    report: ReportSection = ReportSection()
+
+    def lineage_hash(self, stage: str) -> str:
+        """Hash of the sections the outputs of ``stage`` depend on."""
+        full = self.model_dump(mode="json")
+        picked = {}
+        for key in LINEAGE[stage]:
+            node = full
+            for part in key.split("."):
+                node = node[part]
+            picked[key] = node
+        return hashlib.sha256(json.dumps(picked, sort_keys=True).encode()).hexdigest()[:16]
+
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(self.model_dump(mode="json"), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _format_error(err: ValidationError, raw: dict) -> str:
+    e = err.errors()[0]
+    loc = ".".join(str(p) for p in e["loc"])
+    node = raw
+    value = "<missing>"
+    try:
+        for p in e["loc"]:
+            node = node[p]
+        value = node
+    except (KeyError, IndexError, TypeError):
+        pass
+    msg = e["msg"].removeprefix("Value error, ")
+    if e["type"] == "extra_forbidden":
+        section_fields = _fields_at(e["loc"][:-1])
+        close = difflib.get_close_matches(str(e["loc"][-1]), section_fields, n=3)
+        hint = f"did you mean {', '.join(close)}?" if close else f"allowed keys: {', '.join(section_fields)}"
+        return f"config error: unknown key {loc!r}; {hint}"
+    if isinstance(value, dict):  # a check across keys: the message names them
+        return f"config error: {loc}: {msg}"
+    return f"config error: {loc}={value!r}: {msg}"
+
+
+def _fields_at(loc):
+    model = Config
+    for part in loc:
+        ann = model.model_fields.get(part)
+        if ann is None or not isinstance(ann.annotation, type) or not issubclass(ann.annotation, BaseModel):
+            return []
+        model = ann.annotation
+    return list(model.model_fields)
+
+
+def apply_overrides(raw: dict, overrides) -> dict:
+    """Apply ``section.key=value`` overrides (value parsed as YAML)."""
+    raw = copy.deepcopy(raw)
+    for item in overrides or ():
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: expected section.key=value")
+        key, value = item.split("=", 1)
+        parts = key.strip().split(".")
+        node = raw
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"--set {item!r}: {p!r} is not a section")
+        node[parts[-1]] = yaml.safe_load(value)
+    return raw
+
+
+def parse_config(raw: dict, default_name: str = "run") -> Config:
+    """Validate a config mapping; raises ConfigError with one line."""
+    if not isinstance(raw, dict):
+        raise ConfigError("config error: the file must hold a mapping of sections")
+    try:
+        cfg = Config.model_validate(raw)
+    except ValidationError as err:
+        raise ConfigError(_format_error(err, raw)) from None
+    if cfg.run.name is None:
+        cfg = cfg.model_copy(update={"run": cfg.run.model_copy(update={"name": default_name})})
+    return cfg
+
+
+def load_config(path, overrides=()) -> Config:
+    """Read, override and validate a YAML config file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config error: file {str(path)!r} not found")
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise ConfigError(f"config error: {path} is not valid YAML: {str(e).splitlines()[0]}") from None
+    raw = apply_overrides(raw, overrides)
+    return parse_config(raw, default_name=path.stem)
+
+
+class ModelContext:
+    """What the full model needs, built once from a validated config.
+
+    Attributes
+    ----------
+    params : ISUParameters
+    eos : str
+    ride : RideSettings
+    study : StudySettings
+    lower, upper : ndarray, shape (5,)
+        Design bounds in DESIGN_VARIABLES order.
+    """
+
+    def __init__(self, cfg: Config):
+        self.params = cfg.model.isu_parameters()
+        self.eos = cfg.model.eos
+        self.ride = cfg.model.ride.settings()
+        self.study = cfg.study.settings()
+        self.lower, self.upper = cfg.design_space.bounds()
+
+    def condition_labels(self):
+        """Column names of the per-condition RMS values, e.g. ``rms_T20_f1``."""
+        return [f"rms_T{c.temperature_C:g}_f{c.frequency_Hz:g}" for c in self.study.conditions]
