@@ -365,6 +365,8 @@ class RideResult:
         Simulated time before the window starts [s].
     method : ndarray of str
         ``"forward"`` or ``"shooting"``: how the periodic state was found.
+    periodic_state : ndarray, shape (n, 2)
+        State (x_s [m], x_s' [m/s]) at phase 0 at the start of the window.
     """
 
     status: np.ndarray
@@ -379,13 +381,18 @@ class RideResult:
     orbit_periods: np.ndarray
     settle_time: np.ndarray
     method: np.ndarray
+    periodic_state: np.ndarray
 
     def __len__(self):
         return len(self.status)
 
     def to_dict(self, i):
-        return {f.name: (self.__dict__[f.name][i].item() if hasattr(self.__dict__[f.name][i], "item")
-                         else self.__dict__[f.name][i]) for f in fields(self)}
+        """Entry i as a dict of plain Python values."""
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)[i]
+            out[f.name] = v.tolist() if isinstance(v, np.ndarray) else (v.item() if hasattr(v, "item") else v)
+        return out
 
 
 # ---------------------------------------------------------------------------
@@ -657,6 +664,7 @@ def simulate_cases(cases: Cases, settings: RideSettings = RideSettings()) -> Rid
     msg = np.array(cases.message, dtype=object)
     settle = hist.count * period
     win = np.flatnonzero((status == OK) & (converged_k > 0))
+    periodic_state = np.where(((status == OK) & (converged_k > 0))[:, None], Y, np.nan)
     if win.size:
         nper = converged_k[win] * settings.window_orbits
         mx = int(nper.max())
@@ -705,5 +713,38 @@ def simulate_cases(cases: Cases, settings: RideSettings = RideSettings()) -> Rid
         orbit_periods=np.where(ok, converged_k, 0),
         settle_time=np.where(ok, settle, np.nan),
         method=np.where(ok, method, "").astype(object),
+        periodic_state=np.where(ok[:, None], periodic_state, np.nan),
         **out,
     )
+
+
+def steady_trajectory(design, temperature_C, frequency, amplitude, params, eos="bb",
+                      settings: RideSettings = RideSettings(), orbits=None):
+    """Time history of one design's periodic steady state (and its start-up).
+
+    Runs the steady-state driver, then records every step over ``orbits``
+    whole orbits (default: the settings' window) from the periodic state.
+
+    Returns
+    -------
+    result : dict
+        ``status``, ``message``, the scalar figures of :class:`RideResult`, and
+        ``history``: dict of arrays ``t`` [s] (from the window start),
+        ``x_s`` [m], ``v_s`` [m/s], ``w`` [m], ``acc`` [m/s^2], ``side_force``,
+        ``spring_force``, ``damper_force`` [N] (at the piston), ``motion_ratio``.
+    """
+    cases = build_cases(design["L1"], design["L3"], design["Dz"], design["Dd"], design["n"],
+                        temperature_C, frequency, amplitude, params, eos=eos)
+    res = simulate_cases(cases, settings)
+    out = res.to_dict(0)
+    if out["status"] != "ok":
+        out["history"] = None
+        return out
+    y0 = res.periodic_state[0]
+    k = int(out["orbit_periods"])
+    nper = (orbits or settings.window_orbits) * k
+    nsteps = int(settings.steps_per_period(cases.frequency)[0])
+    arr, code = trajectory(y0, cases.P[0], nsteps, nper, cases.tables)
+    names = ("t", "x_s", "v_s", "w", "acc", "side_force", "spring_force", "damper_force", "motion_ratio")
+    out["history"] = {n: arr[:, i] for i, n in enumerate(names)}
+    return out
