@@ -35,6 +35,38 @@ LINEAGE = {
 }
 
 
+# Source files each stage's outputs depend on (with its upstream stages'):
+# editing them makes the outputs stale, as a config change does.
+_CODE = {
+    "sample": ["stages/sample.py", "model/kinematics.py", "model/parameters.py"],
+    "simulate": ["stages/simulate.py", "model/*.py"],
+    "fit": ["stages/fit.py", "surrogates.py"],
+    "sensitivity": ["stages/sensitivity.py"],
+    "optimize": ["stages/optimize.py"],
+    "verify": ["stages/verify.py"],
+}
+_UPSTREAM = {
+    "sample": ["sample"],
+    "simulate": ["sample", "simulate"],
+    "fit": ["sample", "simulate", "fit"],
+    "sensitivity": ["sample", "simulate", "fit", "sensitivity"],
+    "optimize": ["sample", "simulate", "fit", "optimize"],
+    "verify": ["sample", "simulate", "fit", "optimize", "verify"],
+}
+
+
+def code_digest(stage: str) -> str:
+    """Hash of the package sources the outputs of ``stage`` depend on."""
+    root = Path(__file__).parent
+    h = hashlib.sha256()
+    for up in _UPSTREAM[stage]:
+        for pattern in _CODE[up]:
+            for path in sorted(root.glob(pattern)):
+                h.update(path.name.encode())
+                h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 class ConfigError(ValueError):
     """A configuration value that is not allowed (one line, names key, value and what is allowed)."""
 
@@ -253,6 +285,7 @@ class Config(_Section):
             for part in key.split("."):
                 node = node[part]
             picked[key] = node
+        picked["code"] = code_digest(stage)
         return hashlib.sha256(json.dumps(picked, sort_keys=True).encode()).hexdigest()[:16]
 
     def digest(self) -> str:

@@ -40,18 +40,21 @@ class ScipyRide:
         self.omega = 2 * np.pi * self.frequency
 
     def forces(self, t, xs, vs):
-        """(acc, F_cs, w) at time t; raises ValueError outside the model's reach."""
+        """(acc, F_cs, w) at time t.
+
+        Outside the model's reach (only ever a trial stage of a step the error
+        control then rejects, or a failed run: see :func:`simulate_scipy`) the
+        body feels the stop force alone and F_cs is NaN.
+        """
         p = self.params
         q = self.amplitude * np.sin(self.omega * t)
         qd = self.amplitude * self.omega * np.cos(self.omega * t)
         w, wd = q - xs, qd - vs
         k = self.geom.state(np.array([w]))
-        if not k["reach"][0]:
-            raise ValueError(f"out of reach at w = {w}")
         V = self.charge.V_static - p.A_o * k["dY"][0]
-        P = pressure(np.array([V]), self.charge, p)[0]
+        P = pressure(np.array([V]), self.charge, p)[0] if k["reach"][0] else np.nan
         if not np.isfinite(P):
-            raise ValueError(f"gas volume {V}")
+            return stop_force(w, p.L_JA, p.L_RE, p.k_stop) / p.sprung_mass - p.g, np.nan, w
         G, th3 = k["G"][0], k["theta3"][0]
         F_P = P * p.A_o + damper_force(G * wd, self.c_comp, self.c_reb)
         F_w = wheel_force(F_P, G, th3, p.mu) + stop_force(w, p.L_JA, p.L_RE, p.k_stop)
@@ -79,6 +82,10 @@ def simulate_scipy(design, temperature_C, frequency, amplitude, params, eos="bb"
     for j in range(max_periods):
         sol = solve_ivp(model.rhs, (j * T, (j + 1) * T), y, method=method, rtol=rtol, atol=atol, max_step=max_step)
         calls += sol.nfev
+        if not sol.success or not np.all(np.isfinite([model.forces(t, a, b)[1] for t, a, b in
+                                                        zip(sol.t, sol.y[0], sol.y[1])])):
+            return {"rms_acceleration": np.nan, "max_side_force": np.nan, "orbit_periods": 0, "periods": j + 1,
+                    "rhs_calls": calls, "status": "failed"}
         yn = sol.y[:, -1]
         per_rms.append(np.sqrt((yn[2] - y[2]) / T))
         y = yn
@@ -92,7 +99,7 @@ def simulate_scipy(design, temperature_C, frequency, amplitude, params, eos="bb"
             break
     if not k_found:
         return {"rms_acceleration": np.nan, "max_side_force": np.nan, "orbit_periods": 0, "periods": j + 1,
-                "rhs_calls": calls}
+                "rhs_calls": calls, "status": "not periodic"}
     # Window of 5 orbits, with dense output for the side force.
     nwin = 5 * k_found
     t0 = (j + 1) * T
@@ -104,4 +111,4 @@ def simulate_scipy(design, temperature_C, frequency, amplitude, params, eos="bb"
     side = max(abs(model.forces(t, a, b)[1]) for t, a, b in zip(ts, ys[0], ys[1]))
     rms = np.sqrt((sol.y[2, -1] - sol.y[2, 0]) / (nwin * T))
     return {"rms_acceleration": rms, "max_side_force": side, "orbit_periods": k_found, "periods": j + 1 + nwin,
-            "rhs_calls": calls}
+            "rhs_calls": calls, "status": "ok"}

@@ -1,0 +1,94 @@
+# isu-pipeline: the robust-design study of Sun, Chang, Kim, Appl. Sci. 2025, 15, 6789.
+# `make all` runs the study on CONFIG (default configs/paper.yaml); `make test` runs the tests.
+# Each stage target has real file prerequisites: it reruns when its inputs, the
+# config file or the code changed, and the stage itself skips work whose
+# outputs still match the config and the code.
+
+CONFIG ?= configs/paper.yaml
+RUN := $(basename $(notdir $(CONFIG)))
+DATA := data/$(RUN)
+VENV := .venv
+PYTHON ?= python3
+PY := $(VENV)/bin/python
+ISU := $(VENV)/bin/isu
+STAMP := $(VENV)/.installed
+PKG := $(shell find pipeline -name '*.py' 2>/dev/null)
+STAGE = $(ISU) $(1) --config $(CONFIG) --skip-current
+
+.DEFAULT_GOAL := help
+.PHONY: help install all sample simulate fit sensitivity optimize verify report test test-slow benchmark clean browser
+
+## help: list the targets
+help:
+	@echo "isu-pipeline (CONFIG=$(CONFIG), run folder $(DATA))"
+	@grep -E '^## ' $(MAKEFILE_LIST) | sed -e 's/^## /  make /'
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -e '.[cluster,test]'
+	touch $@
+
+## install: build .venv from pyproject.toml (every other target does this first)
+install: $(STAMP)
+
+$(DATA)/samples.parquet: $(CONFIG) $(PKG) | $(STAMP)
+	$(call STAGE,sample) && touch $@
+
+$(DATA)/responses.parquet: $(DATA)/samples.parquet
+	$(call STAGE,simulate) && touch $@
+
+$(DATA)/validation.csv: $(DATA)/responses.parquet
+	$(call STAGE,fit) && touch $@
+
+$(DATA)/sobol.csv: $(DATA)/validation.csv
+	$(call STAGE,sensitivity) && touch $@
+
+$(DATA)/optimum.json: $(DATA)/validation.csv
+	$(call STAGE,optimize) && touch $@
+
+$(DATA)/verification.csv: $(DATA)/optimum.json
+	$(call STAGE,verify) && touch $@
+
+$(DATA)/report/report.html: $(DATA)/verification.csv $(DATA)/sobol.csv
+	$(ISU) report --config $(CONFIG)
+
+## sample: Latin-hypercube sample of the design space -> data/<run>/samples.parquet
+sample: $(DATA)/samples.parquet
+## simulate: full model over every sample x condition (parallel, resumable) -> simulations/responses.parquet
+simulate: $(DATA)/responses.parquet
+## fit: Kriging / RBF / response-surface metamodels, validated -> validation.csv, metamodels/
+fit: $(DATA)/validation.csv
+## sensitivity: Sobol indices on the metamodels with bootstrap intervals -> sobol.csv
+sensitivity: $(DATA)/sobol.csv
+## optimize: NSGA-II on the metamodels + local polish -> pareto.csv, optimum.json
+optimize: $(DATA)/optimum.json
+## verify: the full model at the optimum and the front -> verification.csv
+verify: $(DATA)/verification.csv
+## report: figures and report.md / report.html from the run's artifacts -> report/
+report: $(DATA)/report/report.html
+## all: the whole study on CONFIG (default configs/paper.yaml; CONFIG=configs/paper-a020.yaml for 0.2 m)
+all: report
+	@echo "study done: $(DATA)/report/report.html"
+
+## browser: install headless Chromium for the report's HTML test (Debian; skipped where apt is missing)
+browser:
+	@command -v chromium >/dev/null 2>&1 || ( command -v apt-get >/dev/null 2>&1 && \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+	  || echo "chromium could not be installed: the HTML render test will be skipped" )
+
+## test: the test suite (unit + integration, under ~10 minutes)
+test: $(STAMP) browser
+	$(PY) -m pytest -q
+
+## test-slow: the long checks too (marker `slow`)
+test-slow: $(STAMP) browser
+	$(PY) -m pytest -q -m "slow or not slow"
+
+## benchmark: speed of the compiled batch model against a plain solve_ivp loop
+benchmark: $(STAMP)
+	$(PY) benchmarks/simulate.py
+
+## clean: remove the run folder of CONFIG
+clean:
+	rm -rf $(DATA)

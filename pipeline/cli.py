@@ -1,0 +1,338 @@
+"""Command line: ``isu evaluate | curves | damper`` for one design, and
+``isu <stage> | run --config FILE`` for the pipeline.
+
+All output is in SI units (temperatures in degC). ``--json`` prints one JSON
+document on stdout and nothing else. Bad input prints one line naming the
+argument, the value and what is allowed, and exits with code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+
+from .config import STAGES, ConfigError, load_config, parse_config
+from .model.parameters import CHARGE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES
+
+EXIT_USAGE = 2
+EXIT_STAGE = 1
+
+
+class UsageError(Exception):
+    """Bad command-line input (one line)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+# -- value parsing -----------------------------------------------------------
+
+def parse_design(text: str) -> dict:
+    """``L1=0.4,L3=0.23,Dz=0.003,Dd=0.005,n=3`` -> dict (validated)."""
+    out = {}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        if "=" not in item:
+            raise UsageError(f"--design: {item!r} is not KEY=VALUE; expected {','.join(k + '=...' for k in DESIGN_VARIABLES)}")
+        key, value = (s.strip() for s in item.split("=", 1))
+        if key not in DESIGN_VARIABLES:
+            raise UsageError(f"--design: unknown key {key!r}; allowed: {', '.join(DESIGN_VARIABLES)}")
+        try:
+            num = float(value)
+        except ValueError:
+            raise UsageError(f"--design: {key}={value!r} is not a number") from None
+        if not math.isfinite(num):
+            raise UsageError(f"--design: {key}={value!r}: must be finite")
+        if key == "n":
+            if num != int(num) or num < 1:
+                raise UsageError(f"--design: n={value!r}: must be a positive integer (number of orifices)")
+            num = int(num)
+        elif num <= 0:
+            raise UsageError(f"--design: {key}={value!r}: must be > 0 (a length or diameter in m)")
+        out[key] = num
+    missing = [k for k in DESIGN_VARIABLES if k not in out]
+    if missing:
+        raise UsageError(f"--design: missing {', '.join(missing)}; expected {','.join(k + '=...' for k in DESIGN_VARIABLES)}")
+    return out
+
+
+def parse_list(name, text, positive=False, above=None):
+    values = []
+    for item in filter(None, (s.strip() for s in str(text).split(","))):
+        try:
+            v = float(item)
+        except ValueError:
+            raise UsageError(f"--{name}: {item!r} is not a number") from None
+        if not math.isfinite(v):
+            raise UsageError(f"--{name}: {item!r}: must be finite")
+        if positive and not v > 0:
+            raise UsageError(f"--{name}: {item!r}: must be > 0")
+        if above is not None and not v > above:
+            raise UsageError(f"--{name}: {item!r}: must be above {above:g}")
+        values.append(v)
+    if not values:
+        raise UsageError(f"--{name}: no value given")
+    return values
+
+
+def _choice(name, value, allowed):
+    if value not in allowed:
+        raise UsageError(f"--{name}: {value!r} is not allowed; choose from {', '.join(allowed)}")
+    return value
+
+
+def _clean(x):
+    """JSON-safe: NaN -> None, numpy -> Python."""
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return [_clean(v) for v in x.tolist()]
+    if isinstance(x, (np.floating, float)):
+        return None if not math.isfinite(float(x)) else float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def _config(args):
+    if args.config:
+        return load_config(args.config, getattr(args, "set", None) or ())
+    return parse_config({}, default_name="default")
+
+
+def _model_settings(args, cfg):
+    params = cfg.model.isu_parameters()
+    if getattr(args, "charge", None):
+        params = params.replace(charge=_choice("charge", args.charge, CHARGE_CHOICES))
+    eos = _choice("eos", args.eos, EOS_CHOICES) if getattr(args, "eos", None) else cfg.model.eos
+    return params, eos
+
+
+# -- commands ----------------------------------------------------------------
+
+def cmd_evaluate(args):
+    import numpy as np
+
+    from .model.study import StudySettings, evaluate_designs
+
+    design = parse_design(args.design)
+    cfg = _config(args)
+    params, eos = _model_settings(args, cfg)
+    st = cfg.study
+    temps = parse_list("temperature", args.temperature, above=-273.15) if args.temperature is not None else st.temperatures_C
+    freqs = parse_list("frequency", args.frequency, positive=True) if args.frequency is not None else st.frequencies_Hz
+    amp = parse_list("amplitude", args.amplitude, positive=True)[0] if args.amplitude is not None else st.amplitude_m
+    full_study = args.temperature is None and args.frequency is None
+    settings = StudySettings.grid(temps, freqs, amp, robustness_weight=st.robustness_weight, deviation=st.deviation,
+                                  rms_limit=st.rms_limit_m_s2, L2_min=st.L2_min_m, L2_max=st.L2_max_m)
+    res = evaluate_designs([design], settings, params, eos=eos, ride_settings=cfg.model.ride.settings())
+    r = res.rides
+    conds = []
+    for j, c in enumerate(settings.conditions):
+        conds.append({
+            "temperature_C": c.temperature_C, "frequency_Hz": c.frequency_Hz, "amplitude_m": c.amplitude_m,
+            "status": str(r.status[j]), "message": str(r.message[j]),
+            "rms_acceleration": r.rms_acceleration[j], "peak_acceleration": r.peak_acceleration[j],
+            "max_side_force": r.max_side_force[j], "travel_min": r.travel_min[j], "travel_max": r.travel_max[j],
+            "stop_penetration": r.stop_penetration[j], "stop_force_peak": r.stop_force_peak[j],
+            "orbit_periods": int(r.orbit_periods[j]), "settle_time": r.settle_time[j],
+        })
+    doc = {
+        "design": design, "L2": res.L2[0], "eos": eos, "charge": params.charge, "conditions": conds,
+        "f1": res.f1[0] if full_study else None, "f2": res.f2[0] if full_study else None,
+        "feasible": bool(res.feasible[0]),
+    }
+    doc = _clean(doc)
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    print(f"design  {', '.join(f'{k}={v:g}' for k, v in design.items())}   L2 = {_fmt(doc['L2'], '.5f')} m   "
+          f"eos {eos}, charge {params.charge}")
+    print(f"{'T [degC]':>9} {'f [Hz]':>7} {'A [m]':>6} {'status':>7} {'RMS [m/s2]':>11} {'peak [m/s2]':>12} "
+          f"{'max|Fcs| [N]':>13} {'w min [m]':>10} {'w max [m]':>10} {'stop [m]':>9}")
+    for c in doc["conditions"]:
+        print(f"{c['temperature_C']:9g} {c['frequency_Hz']:7g} {c['amplitude_m']:6g} {c['status']:>7} "
+              f"{_fmt(c['rms_acceleration'], '11.4f')} {_fmt(c['peak_acceleration'], '12.3f')} "
+              f"{_fmt(c['max_side_force'], '13.1f')} {_fmt(c['travel_min'], '10.4f')} {_fmt(c['travel_max'], '10.4f')} "
+              f"{_fmt(c['stop_penetration'], '9.4f')}" + (f"  {c['message']}" if c["message"] else ""))
+    if full_study:
+        print(f"f1 = mu + {st.robustness_weight:g} sigma of RMS = {_fmt(doc['f1'], '.4f')} m/s^2   "
+              f"f2 = max |F_cs| = {_fmt(doc['f2'], '.1f')} N   feasible: {doc['feasible']}")
+    return 0
+
+
+def _fmt(v, spec):
+    if v is None:
+        width = re.match(r"\d*", spec).group(0)
+        return f"{'-':>{width or 1}}"
+    return format(v, spec)
+
+
+def cmd_curves(args):
+    import numpy as np
+
+    from .model.characteristics import static_curves
+
+    design = parse_design(args.design)
+    cfg = _config(args)
+    params, eos = _model_settings(args, cfg)
+    T = parse_list("temperature", args.temperature, above=-273.15)[0]
+    w = np.array(parse_list("points", args.points)) if args.points is not None else None
+    c = static_curves(design, T, params, w=w, eos=eos)
+    doc = _clean({k: c[k] for k in ("w", "piston_travel", "rod_angle", "motion_ratio", "gas_pressure",
+                                    "wheel_force", "side_force")})
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    print(f"{'w [m]':>8} {'dY [m]':>9} {'theta3 [rad]':>13} {'G [-]':>8} {'P_bb [MPa]':>11} {'P_ref [MPa]':>12} "
+          f"{'F_wheel [N]':>12} {'F_cs [N]':>10}")
+    for i in range(len(doc["w"])):
+        g = doc["gas_pressure"]
+        mpa = lambda v: None if v is None else v / 1e6
+        print(f"{doc['w'][i]:8.4f} {_fmt(doc['piston_travel'][i], '9.5f')} {_fmt(doc['rod_angle'][i], '13.5f')} "
+              f"{_fmt(doc['motion_ratio'][i], '8.4f')} {_fmt(mpa(g['bb'][i]), '11.4f')} "
+              f"{_fmt(mpa(g['reference'][i]), '12.4f')} {_fmt(doc['wheel_force'][i], '12.1f')} "
+              f"{_fmt(doc['side_force'][i], '10.1f')}")
+    return 0
+
+
+def cmd_damper(args):
+    from .model.characteristics import damper_curve
+
+    design = parse_design(args.design)
+    cfg = _config(args)
+    params, _ = _model_settings(args, cfg)
+    v = parse_list("velocity", args.velocity)
+    doc = _clean({"velocity": v, "force": damper_curve(design, v, params)})
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    print(f"{'dY_dot [m/s]':>13} {'F_c [N]':>12}")
+    for a, b in zip(doc["velocity"], doc["force"]):
+        print(f"{a:13.4f} {b:12.1f}")
+    return 0
+
+
+def cmd_stage(args):
+    from .artifacts import RunFolder
+    from .runner import run_stage, up_to_date
+
+    cfg = load_config(args.config, args.set or ())
+    if args.skip_current and up_to_date(args.command, RunFolder(cfg)):
+        print(f"[{cfg.run.name}] {args.command}: up to date, skipped", file=sys.stderr)
+        return 0
+    run_stage(args.command, cfg, log=lambda s: print(s, file=sys.stderr))
+    return 0
+
+
+def cmd_run(args):
+    from .runner import run_all
+
+    cfg = load_config(args.config, args.set or ())
+    folder = run_all(cfg, force=args.force, log=lambda s: print(s, file=sys.stderr))
+    print(folder.path)
+    return 0
+
+
+# -- parser ------------------------------------------------------------------
+
+VALUE_OPTIONS = ("--points", "--velocity", "--temperature", "--frequency", "--amplitude")
+
+
+def _join_negative_values(argv):
+    """Let ``--points -0.12,0.1`` work like ``--points=-0.12,0.1``."""
+    out = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a in VALUE_OPTIONS and i + 1 < len(argv) and re.match(r"^-\.?\d", argv[i + 1]):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
+def build_parser():
+    p = _Parser(prog="isu", description="Hydropneumatic in-arm suspension unit: model and robust-design pipeline "
+                                        "(Sun, Chang, Kim, Appl. Sci. 2025, 15, 6789).")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    design_help = "L1=0.4,L3=0.23,Dz=0.003,Dd=0.005,n=3 (m, m, m, m, count)"
+
+    e = sub.add_parser("evaluate", help="simulate one design under one condition or the config's nine")
+    e.add_argument("--design", required=True, help=design_help)
+    e.add_argument("--temperature", help="ambient temperature(s) [degC], comma-separated")
+    e.add_argument("--frequency", help="road frequency(ies) [Hz], comma-separated")
+    e.add_argument("--amplitude", help="road amplitude [m] (default: the config's)")
+    e.add_argument("--eos", help=f"equation of state: {', '.join(EOS_CHOICES)}")
+    e.add_argument("--charge", help=f"charge rule: {', '.join(CHARGE_CHOICES)}")
+    e.add_argument("--config", help="YAML config (default: the built-in paper study)")
+    e.add_argument("--json", action="store_true", help="print one JSON document")
+    e.set_defaults(func=cmd_evaluate)
+
+    c = sub.add_parser("curves", help="static characteristics against wheel travel")
+    c.add_argument("--design", required=True, help=design_help)
+    c.add_argument("--temperature", required=True, help="gas temperature [degC]")
+    c.add_argument("--points", help="wheel travels [m], comma-separated (default 200 over [L_RE, L_JA])")
+    c.add_argument("--eos", help=f"equation of state of the forces: {', '.join(EOS_CHOICES)}")
+    c.add_argument("--charge", help=f"charge rule: {', '.join(CHARGE_CHOICES)}")
+    c.add_argument("--config")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=cmd_curves)
+
+    d = sub.add_parser("damper", help="damping force at the piston against piston velocity")
+    d.add_argument("--design", required=True, help=design_help)
+    d.add_argument("--velocity", required=True, help="piston velocities [m/s], comma-separated")
+    d.add_argument("--config")
+    d.add_argument("--json", action="store_true")
+    d.set_defaults(func=cmd_damper)
+
+    for stage in STAGES:
+        s = sub.add_parser(stage, help=f"run the {stage} stage")
+        s.add_argument("--config", required=True)
+        s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a config key")
+        s.add_argument("--skip-current", action="store_true",
+                       help="do nothing if the stage's outputs match the config and the code (used by make)")
+        s.set_defaults(func=cmd_stage)
+    r = sub.add_parser("run", help="run every stage in order (skips stages that are up to date)")
+    r.add_argument("--config", required=True)
+    r.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE")
+    r.add_argument("--force", action="store_true", help="rerun every stage")
+    r.set_defaults(func=cmd_run)
+    return p
+
+
+def main(argv=None):
+    from .artifacts import ArtifactError
+    from .stages import StageError
+
+    argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except UsageError as e:
+        print(f"isu: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except ConfigError as e:
+        print(f"isu: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except (ArtifactError, StageError) as e:
+        print(f"isu: {e}", file=sys.stderr)
+        return EXIT_STAGE
+    except KeyboardInterrupt:
+        print("isu: interrupted; finished batches are kept, rerun the same command to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

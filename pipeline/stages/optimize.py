@@ -1,0 +1,493 @@
+"""Stage 6: NSGA-II on the metamodels, a compromise point, a local polish.
+
+The problem (paper Section 4.4): minimise the predicted (f1, f2) over the
+design bounds subject to
+
+- max_rms_pred(v) <= rms_limit (skipped, and said so, without a ``max_rms``
+  metamodel),
+- L2_min <= L2(v) <= L2_max, with L2 computed exactly by
+  :func:`~pipeline.model.study.crank_length_of` (it is a closed form of L1,
+  never a metamodel),
+- n integer: a repair rounds the n column of every new individual and leaves
+  the continuous columns alone (pymoo's ``RoundingRepair`` would round them
+  all).
+
+Constraints reach pymoo as ``G <= 0``, each divided by a positive scale
+(``rms_limit`` for the RMS limit, ``L2_max - L2_min`` for the crank length),
+so the feasible set is the one above and a violation of one constraint is
+comparable with one of another when pymoo ranks infeasible designs.
+
+From the front a compromise is chosen by ``selection``, on objectives
+normalised over the front (0 at the front's best, 1 at its worst value):
+
+- ``knee``: the front point farthest from the chord joining the two extreme
+  points, on the side of the ideal point. Normalised, the extremes are (0, 1)
+  and (1, 0), the chord is f1n + f2n = 1, and the distance is
+  (1 - f1n - f2n) / sqrt(2): the knee minimises f1n + f2n. (Not the point
+  closest to the ideal point: that one depends on the metric and drifts
+  towards the flatter branch.)
+- ``weighted``: minimises w1 f1n + w2 f2n.
+- ``f1_bound`` / ``f2_bound``: minimises the other objective among the points
+  with that objective <= ``bound`` (the point nearest to the bound when none
+  meets it, flagged ``bound_met: false``).
+
+The polish minimises the same scalarization with SciPy (``slsqp`` with the
+constraints as inequalities, ``nelder-mead`` with a penalty), in scaled
+coordinates within the bounds, with n held at the chosen integer level and at
+its neighbours. A polished point replaces the NSGA-II one only if it satisfies
+every constraint and lowers the scalarization (or the NSGA-II point itself
+violated a constraint); the optimum records which.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pandas as pd
+
+from ..model.parameters import DESIGN_VARIABLES
+from ..model.study import crank_length_of
+from . import StageError
+
+#: Columns of the design array that must be integers.
+INTEGER_VARIABLES = ("n",)
+#: Metamodels the objectives need.
+OBJECTIVE_RESPONSES = ("f1", "f2")
+#: Metamodel of the largest per-condition RMS acceleration (the RMS constraint).
+RMS_RESPONSE = "max_rms"
+#: Scaled constraint value given to a design whose prediction is not finite.
+NONFINITE_VIOLATION = 1e3
+#: Objective value given to a design whose prediction is not finite (pymoo sorts it last).
+NONFINITE_OBJECTIVE = 1e30
+#: Share of the final population (least violation first) that forms the least-infeasible front.
+LEAST_INFEASIBLE_SHARE = 0.1
+#: Penalty weight of a scaled constraint violation in the Nelder-Mead polish.
+PENALTY_WEIGHT = 1e3
+#: Margin the SLSQP polish keeps inside each scaled constraint, so round-off cannot make it infeasible.
+SLSQP_MARGIN = 1e-9
+#: A polished scalarization must beat the NSGA-II one by this much (absolute, normalised units).
+IMPROVEMENT_TOL = 1e-12
+#: Iteration limits of the polish.
+SLSQP_MAXITER = 200
+NELDER_MEAD_MAXITER = 2000
+
+PARETO_COLUMNS = [*DESIGN_VARIABLES, "L2", "f1_pred", "f2_pred", "max_rms_pred", "feasible_pred",
+                  "constraint_violation"]
+
+
+# --------------------------------------------------------------------------- the predicted study
+
+class SurrogateStudy:
+    """Predicted objectives and scaled constraints of designs.
+
+    Parameters
+    ----------
+    models : dict
+        Response name -> object with ``predict(X) -> ndarray (n,)``; needs
+        ``"f1"`` and ``"f2"``, uses ``"max_rms"`` when present.
+    ctx : ModelContext
+    """
+
+    def __init__(self, models, ctx):
+        missing = [r for r in OBJECTIVE_RESPONSES if r not in models]
+        if missing:
+            raise StageError(f"optimize needs metamodels for {', '.join(OBJECTIVE_RESPONSES)}; missing "
+                             f"{', '.join(missing)}: add them to fit.responses and rerun `make fit`")
+        self.models = models
+        self.has_rms = RMS_RESPONSE in models
+        self.ctx = ctx
+        self.study = ctx.study
+        self.params = ctx.params
+        self.n_constr = 3 if self.has_rms else 2
+
+    def _predict(self, name, X):
+        y = np.asarray(self.models[name].predict(X), dtype=float).reshape(-1)
+        if y.shape[0] != X.shape[0]:
+            raise StageError(f"metamodel {name!r} returned {y.shape[0]} values for {X.shape[0]} designs")
+        return y
+
+    def evaluate(self, X):
+        """Predictions at designs ``X``.
+
+        Parameters
+        ----------
+        X : ndarray, shape (k, 5)
+            Designs in DESIGN_VARIABLES order, natural units.
+
+        Returns
+        -------
+        dict
+            ``f1``, ``f2``, ``max_rms`` (NaN without its metamodel), ``L2`` [m]:
+            arrays of shape (k,); ``G``: scaled constraints, shape (k, n_constr),
+            feasible where every entry is <= 0.
+        """
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        f1 = self._predict("f1", X)
+        f2 = self._predict("f2", X)
+        rms = self._predict(RMS_RESPONSE, X) if self.has_rms else np.full(len(X), np.nan)
+        L2 = crank_length_of(X, self.params)
+        s = self.study
+        span = s.L2_max - s.L2_min
+        cols = [(s.L2_min - L2) / span, (L2 - s.L2_max) / span]
+        if self.has_rms:
+            cols.insert(0, (rms - s.rms_limit) / s.rms_limit)
+        G = np.column_stack(cols)
+        bad = ~(np.isfinite(f1) & np.isfinite(f2))
+        G = np.where(np.isfinite(G), G, NONFINITE_VIOLATION)
+        G[bad] = np.maximum(G[bad], NONFINITE_VIOLATION)
+        return {"f1": f1, "f2": f2, "max_rms": rms, "L2": L2, "G": G}
+
+
+def violation(G):
+    """Total scaled constraint violation, sum of max(G, 0) per row (pymoo's CV)."""
+    G = np.atleast_2d(G)
+    return np.maximum(G, 0.0).sum(axis=1) if G.shape[1] else np.zeros(len(G))
+
+
+# --------------------------------------------------------------------------- pymoo pieces
+
+def _integer_columns():
+    return [DESIGN_VARIABLES.index(name) for name in INTEGER_VARIABLES]
+
+
+def make_repair(lower, upper):
+    """A pymoo repair that rounds the integer columns (n) to the nearest level within the bounds."""
+    from pymoo.core.repair import Repair
+
+    cols = _integer_columns()
+    lo = np.ceil(np.asarray(lower, float)[cols])
+    hi = np.floor(np.asarray(upper, float)[cols])
+
+    class IntegerRepair(Repair):
+        """Rounds only the integer design variables; continuous columns pass untouched."""
+
+        def _do(self, problem, X, **kwargs):
+            X = np.array(X, dtype=float, copy=True)
+            X[:, cols] = np.clip(np.round(X[:, cols]), lo, hi)
+            return X
+
+    return IntegerRepair()
+
+
+def make_problem(study: SurrogateStudy, lower, upper):
+    """The vectorised pymoo problem: F = (f1_pred, f2_pred), G as :meth:`SurrogateStudy.evaluate`."""
+    from pymoo.core.problem import Problem
+
+    class ISUSurrogateProblem(Problem):
+        def __init__(self):
+            super().__init__(n_var=len(DESIGN_VARIABLES), n_obj=2, n_ieq_constr=study.n_constr,
+                             xl=np.asarray(lower, float), xu=np.asarray(upper, float))
+
+        def _evaluate(self, X, out, *args, **kwargs):
+            p = study.evaluate(X)
+            F = np.column_stack([p["f1"], p["f2"]])
+            out["F"] = np.where(np.isfinite(F), F, NONFINITE_OBJECTIVE)
+            out["G"] = p["G"]
+
+    return ISUSurrogateProblem()
+
+
+def run_nsga2(study, section, lower, upper):
+    """NSGA-II over the bounds; returns (final population X, F, G, stats dict)."""
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.optimize import minimize
+
+    problem = make_problem(study, lower, upper)
+    algorithm = NSGA2(pop_size=section.pop_size, repair=make_repair(lower, upper), eliminate_duplicates=True)
+    t0 = time.perf_counter()
+    res = minimize(problem, algorithm, ("n_gen", section.n_gen), seed=section.seed, verbose=False)
+    dt = time.perf_counter() - t0
+    pop = res.pop
+    stats = {"pop_size": int(section.pop_size), "n_gen": int(section.n_gen), "seed": int(section.seed),
+             "n_evals": int(res.algorithm.evaluator.n_eval), "time_s": round(dt, 3)}
+    return pop.get("X"), pop.get("F"), pop.get("G"), stats
+
+
+def non_dominated(F):
+    """Indices of the non-dominated rows of F (k, 2), minimisation."""
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+    if len(F) == 0:
+        return np.array([], dtype=int)
+    return np.asarray(NonDominatedSorting().do(F, only_non_dominated_front=True), dtype=int)
+
+
+def extract_front(X, F, G):
+    """The feasible non-dominated points, or the least-infeasible front.
+
+    Returns
+    -------
+    idx : ndarray of int
+        Rows of the population on the reported front.
+    feasible_found : bool
+        False when no population member satisfies every constraint; the front
+        is then the non-dominated subset of the :data:`LEAST_INFEASIBLE_SHARE`
+        of the population with the least violation (at least one point).
+    """
+    cv = violation(G)
+    feas = np.flatnonzero(cv <= 0.0)
+    if feas.size:
+        return feas[non_dominated(F[feas])], True
+    k = max(1, int(math.ceil(LEAST_INFEASIBLE_SHARE * len(cv))))
+    least = np.argsort(cv, kind="stable")[:k]
+    return least[non_dominated(F[least])], False
+
+
+# --------------------------------------------------------------------------- selection
+
+class Scalarization:
+    """The selection's scalar merit on objectives normalised over the front.
+
+    Parameters
+    ----------
+    selection : {"knee", "weighted", "f1_bound", "f2_bound"}
+    F_front : ndarray, shape (k, 2)
+        The front's predicted objectives; its minimum and maximum per
+        objective fix the normalisation (a zero range counts as 1).
+    weights : (float, float)
+        For ``weighted``.
+    bound : float or None
+        For the ``*_bound`` selections, in the bounded objective's units.
+    """
+
+    def __init__(self, selection, F_front, weights=(0.5, 0.5), bound=None):
+        F_front = np.atleast_2d(np.asarray(F_front, float))
+        self.selection = selection
+        self.ideal = F_front.min(axis=0)
+        nadir = F_front.max(axis=0)
+        rng = nadir - self.ideal
+        self.span = np.where(rng > 0, rng, 1.0)
+        self.weights = np.asarray(weights, float)
+        self.bound = bound
+        if selection == "knee":
+            self.w = np.array([1.0, 1.0])
+        elif selection == "weighted":
+            self.w = self.weights
+        elif selection == "f1_bound":
+            self.w = np.array([0.0, 1.0])
+        elif selection == "f2_bound":
+            self.w = np.array([1.0, 0.0])
+        else:
+            raise StageError(f"optimize.selection={selection!r}: allowed knee, weighted, f1_bound, f2_bound")
+        self.bounded = {"f1_bound": 0, "f2_bound": 1}.get(selection)
+
+    def normalised(self, F):
+        return (np.atleast_2d(F) - self.ideal) / self.span
+
+    def value(self, F):
+        """Scalarization to minimise, shape (k,)."""
+        return self.normalised(F) @ self.w
+
+    def constraint(self, F):
+        """The bound as a scaled constraint (<= 0 holds), shape (k, 0 or 1)."""
+        F = np.atleast_2d(F)
+        if self.bounded is None:
+            return np.zeros((len(F), 0))
+        j = self.bounded
+        return ((F[:, j] - self.bound) / self.span[j])[:, None]
+
+    def choose(self, F):
+        """Index of the chosen front point and details for the optimum record."""
+        F = np.atleast_2d(np.asarray(F, float))
+        details = {"method": self.selection}
+        if self.bounded is not None:
+            ok = np.flatnonzero(self.constraint(F)[:, 0] <= 0.0)
+            details["bound"] = float(self.bound)
+            details["bound_met"] = bool(ok.size)
+            if ok.size:
+                i = int(ok[np.argmin(self.value(F[ok]))])
+            else:
+                i = int(np.argmin(F[:, self.bounded]))  # nearest to the bound
+        else:
+            i = int(np.argmin(self.value(F)))
+        if self.selection == "knee":
+            details["definition"] = ("farthest from the chord between the extreme points of the normalised "
+                                     "front, i.e. min f1n + f2n")
+            details["distance_to_chord"] = float((1.0 - self.value(F[i:i + 1])[0]) / math.sqrt(2.0))
+        if self.selection == "weighted":
+            details["weights"] = [float(w) for w in self.weights]
+        details["ideal"] = [float(v) for v in self.ideal]
+        details["nadir"] = [float(v) for v in self.ideal + self.span]
+        return i, details
+
+
+# --------------------------------------------------------------------------- polish
+
+def _merit(study, scal, X):
+    """(scalarization, total violation incl. the selection's bound, predictions) at designs X."""
+    p = study.evaluate(X)
+    F = np.column_stack([p["f1"], p["f2"]])
+    G = np.hstack([p["G"], scal.constraint(F)])
+    return scal.value(F), violation(G), p
+
+
+def _polish_level(study, scal, x0, n_level, method, lower, upper):
+    """Minimise the scalarization over the continuous variables with n fixed; returns the design."""
+    from scipy.optimize import minimize
+
+    cont = [j for j in range(len(DESIGN_VARIABLES)) if j not in _integer_columns()]
+    lo, span = lower[cont], upper[cont] - lower[cont]
+    nj = _integer_columns()[0]
+
+    def design(u):
+        x = np.array(x0, dtype=float, copy=True)
+        x[cont] = lo + np.clip(u, 0.0, 1.0) * span
+        x[nj] = n_level
+        return x[None, :]
+
+    def parts(u):
+        p = study.evaluate(design(u))
+        F = np.column_stack([p["f1"], p["f2"]])
+        G = np.hstack([p["G"], scal.constraint(F)])[0]
+        return float(scal.value(F)[0]), G
+
+    u0 = np.clip((x0[cont] - lo) / span, 0.0, 1.0)
+    bounds = [(0.0, 1.0)] * len(cont)
+    if method == "slsqp":
+        res = minimize(lambda u: parts(u)[0], u0, method="SLSQP", bounds=bounds,
+                       constraints=[{"type": "ineq", "fun": lambda u: -parts(u)[1] - SLSQP_MARGIN}],
+                       options={"maxiter": SLSQP_MAXITER, "ftol": 1e-10})
+    else:
+        def penalised(u):
+            v, G = parts(u)
+            return v + PENALTY_WEIGHT * float(np.maximum(G, 0.0).sum())
+
+        res = minimize(penalised, u0, method="Nelder-Mead", bounds=bounds,
+                       options={"maxiter": NELDER_MEAD_MAXITER, "xatol": 1e-8, "fatol": 1e-12})
+    return design(res.x)[0], str(res.message)
+
+
+def polish(study, scal, x_start, method, lower, upper):
+    """Local polish of the chosen point; returns (design, record).
+
+    n is held at the start point's level, then at its neighbouring levels
+    (within the bounds); the best polished design that satisfies every
+    constraint replaces the start point only if it lowers the scalarization
+    (or the start point violates a constraint).
+    """
+    x_start = np.asarray(x_start, float)
+    v0, cv0, _ = _merit(study, scal, x_start[None, :])
+    record = {"method": method, "improved": False, "scalarization_before": float(v0[0]),
+              "scalarization_after": float(v0[0])}
+    if method == "none":
+        record["message"] = "polish disabled (optimize.polish = none)"
+        return x_start, record
+    nj = _integer_columns()[0]
+    n0 = int(round(x_start[nj]))
+    levels = [n for n in (n0, n0 - 1, n0 + 1) if lower[nj] <= n <= upper[nj]]
+    best, best_v, messages = None, math.inf, []
+    for n in levels:
+        x, msg = _polish_level(study, scal, x_start, n, method, lower, upper)
+        v, cv, _ = _merit(study, scal, x[None, :])
+        ok = cv[0] <= 0.0
+        messages.append(f"n={n}: {msg}; scalarization {v[0]:.6g}{'' if ok else ', infeasible'}")
+        if ok and v[0] < best_v:
+            best, best_v = x, float(v[0])
+    record["n_levels_tried"] = levels
+    accept = best is not None and (cv0[0] > 0.0 or best_v < v0[0] - IMPROVEMENT_TOL)
+    if accept:
+        record.update(improved=True, scalarization_after=best_v)
+        verdict = "kept the polished point"
+    else:
+        verdict = ("kept the NSGA-II point: no polished point both feasible and better"
+                   if best is None or best_v >= v0[0] - IMPROVEMENT_TOL else "kept the NSGA-II point")
+    record["message"] = f"{verdict} ({' | '.join(messages)})"
+    return (best if accept else x_start), record
+
+
+# --------------------------------------------------------------------------- the stage
+
+def _frame(study, X):
+    p = study.evaluate(X)
+    df = pd.DataFrame(np.asarray(X, float), columns=list(DESIGN_VARIABLES))
+    df["n"] = df["n"].round().astype(np.int64)
+    df["L2"] = p["L2"]
+    df["f1_pred"] = p["f1"]
+    df["f2_pred"] = p["f2"]
+    df["max_rms_pred"] = p["max_rms"]
+    cv = violation(p["G"])
+    df["feasible_pred"] = cv <= 0.0
+    df["constraint_violation"] = cv
+    return df
+
+
+def _num(v):
+    """A float for JSON (None for NaN)."""
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def optimize(models, section, ctx):
+    """NSGA-II on the metamodels, a compromise point and its local polish.
+
+    Parameters
+    ----------
+    models : dict
+        Response name -> fitted metamodel with ``predict(X) -> (n,)``, X of
+        shape (n, 5) in natural units (DESIGN_VARIABLES order). Needs ``f1``
+        and ``f2``; ``max_rms`` gives the RMS constraint.
+    section : OptimizeSection
+        ``pop_size``, ``n_gen``, ``seed``, ``selection``, ``weights``,
+        ``bound``, ``polish``.
+    ctx : ModelContext
+        Bounds, study limits (rms_limit, L2_min, L2_max) and parameters.
+
+    Returns
+    -------
+    pareto : DataFrame
+        The front, sorted by f1_pred: L1, L3, Dz, Dd [m], n [-], L2 [m],
+        f1_pred [m/s^2], f2_pred [N], max_rms_pred [m/s^2] (NaN without its
+        metamodel), feasible_pred, constraint_violation (scaled, 0 when
+        feasible).
+    optimum : dict
+        JSON-serialisable record of the chosen design (see the module
+        docstring); ``feasible_found`` is false when the front is the
+        least-infeasible one.
+    """
+    lower = np.asarray(ctx.lower, float)
+    upper = np.asarray(ctx.upper, float)
+    study = SurrogateStudy(models, ctx)
+    X, F, G, stats = run_nsga2(study, section, lower, upper)
+    idx, feasible_found = extract_front(X, F, G)
+    Xf = X[idx]
+    pareto = _frame(study, Xf)
+    order = np.lexsort((pareto["f2_pred"].to_numpy(), pareto["f1_pred"].to_numpy()))
+    pareto = pareto.iloc[order].reset_index(drop=True)
+    Xf = Xf[order]
+    Ff = pareto[["f1_pred", "f2_pred"]].to_numpy()
+
+    scal = Scalarization(section.selection, Ff, weights=section.weights, bound=section.bound)
+    if feasible_found:
+        i, details = scal.choose(Ff)
+    else:
+        i = int(np.argmin(pareto["constraint_violation"].to_numpy()))
+        details = {"method": "least_infeasible",
+                   "definition": "no feasible point found: the front point with the least constraint violation",
+                   "requested": section.selection}
+    x_opt, polish_record = polish(study, scal, Xf[i], section.polish, lower, upper)
+    details["front_index"] = i
+
+    best = _frame(study, x_opt[None, :]).iloc[0]
+    s = ctx.study
+    optimum = {
+        "design": {k: (int(best[k]) if k in INTEGER_VARIABLES else float(best[k])) for k in DESIGN_VARIABLES},
+        "L2": _num(best["L2"]),
+        "f1_pred": _num(best["f1_pred"]),
+        "f2_pred": _num(best["f2_pred"]),
+        "max_rms_pred": _num(best["max_rms_pred"]),
+        "feasible_pred": bool(best["feasible_pred"]),
+        "selection": section.selection,
+        "selection_details": details,
+        "polish": polish_record,
+        "feasible_found": bool(feasible_found),
+        "n_front": int(len(pareto)),
+        "constraints": {
+            "rms": (f"max_rms_pred <= {s.rms_limit:g} m/s^2 (metamodel {RMS_RESPONSE!r})" if study.has_rms
+                    else f"skipped: no metamodel for {RMS_RESPONSE!r}"),
+            "L2": f"{s.L2_min:g} <= L2 <= {s.L2_max:g} m (exact, crank_length_of)",
+            "n": "integer (repair rounds n only)",
+        },
+        "nsga2": stats,
+    }
+    return pareto, optimum

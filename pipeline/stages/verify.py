@@ -1,0 +1,119 @@
+"""Stage 7: the full model at the chosen optimum (paper Section 4.4, Table 2).
+
+The optimum found on the metamodels is simulated with the full model under
+every study condition, next to the paper's baseline design (Table A1), the
+paper's own optimum (Table 1, for comparison) and, with ``verify_front``,
+every Pareto point, all in one vectorised :func:`evaluate_designs` batch
+(identical designs are simulated once). Improvements follow the paper's
+convention, ``(baseline - value) / baseline * 100``: positive is better.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, PAPER_OPTIMUM_DESIGN
+from ..model.study import evaluate_designs
+from . import StageError
+from .simulate import study_frames
+
+#: Roles of the verified designs, in the order of the table.
+ROLES = ("optimum", "baseline", "paper_optimum", "pareto")
+#: Roles whose per-condition rows go to the conditions table.
+CONDITION_ROLES = ("optimum", "baseline", "paper_optimum")
+
+
+def _design_rows(pareto, optimum, verify_front):
+    """One row per design to verify: role, design, predictions (NaN where none)."""
+    rows = []
+    try:
+        d = optimum["design"]
+        rows.append({"role": "optimum", **{k: float(d[k]) for k in DESIGN_VARIABLES},
+                     "f1_pred": optimum.get("f1_pred"), "f2_pred": optimum.get("f2_pred"),
+                     "max_rms_pred": optimum.get("max_rms_pred")})
+    except (KeyError, TypeError):
+        raise StageError("optimum.json has no complete 'design' (L1, L3, Dz, Dd, n): rerun `make optimize`") from None
+    for role, design in (("baseline", BASELINE_DESIGN), ("paper_optimum", PAPER_OPTIMUM_DESIGN)):
+        rows.append({"role": role, **{k: float(design[k]) for k in DESIGN_VARIABLES}})
+    if verify_front and len(pareto):
+        missing = [c for c in (*DESIGN_VARIABLES, "f1_pred", "f2_pred") if c not in pareto.columns]
+        if missing:
+            raise StageError(f"pareto.csv lacks columns {missing}: rerun `make optimize`")
+        cols = [*DESIGN_VARIABLES, "f1_pred", "f2_pred"] + (["max_rms_pred"] if "max_rms_pred" in pareto else [])
+        for rec in pareto[cols].to_dict("records"):
+            rows.append({"role": "pareto", **rec})
+    df = pd.DataFrame(rows)
+    for c in ("f1_pred", "f2_pred", "max_rms_pred"):
+        df[c] = pd.to_numeric(df[c] if c in df else np.nan, errors="coerce").astype(float)
+    df["n"] = df["n"].round().astype(np.int64)
+    return df
+
+
+def verify(pareto, optimum, section, ctx):
+    """Full-model verification of the optimum, the baseline, the paper's optimum and the front.
+
+    Parameters
+    ----------
+    pareto : DataFrame
+        From the optimize stage (L1, L3, Dz, Dd, n, f1_pred, f2_pred, ...).
+    optimum : dict
+        From the optimize stage (``design``, ``f1_pred``, ``f2_pred``, ...).
+    section : VerifySection
+        ``verify_front``: also simulate every Pareto point.
+    ctx : ModelContext
+
+    Returns
+    -------
+    table : DataFrame
+        One row per design: ``design_id``, ``role`` (optimum, baseline,
+        paper_optimum, pareto), L1, L3, Dz, Dd [m], n, L2 [m], f1_pred,
+        f2_pred, max_rms_pred (NaN for the baseline and the paper's optimum),
+        f1 [m/s^2], f2 [N], max_rms [m/s^2] (full model), rel_error_f1,
+        rel_error_f2, rel_error_max_rms ((pred - actual) / actual),
+        the per-condition RMS (``rms_T20_f1`` ...), feasible (every condition
+        ran, every RMS <= limit, L2 within its limits), n_failed, status,
+        message, improvement_f1_percent, improvement_f2_percent (vs the
+        baseline, positive = better).
+    conditions : DataFrame
+        The per-condition rows (:data:`pipeline.stages.simulate.SIM_COLUMNS`,
+        with ``sample_id`` renamed ``design_id``) of the optimum, the baseline
+        and the paper's optimum, plus ``role``.
+    """
+    rows = _design_rows(pareto, optimum, section.verify_front)
+    X = rows[list(DESIGN_VARIABLES)].to_numpy(float)
+    uniq, first, inverse = np.unique(X, axis=0, return_index=True, return_inverse=True)
+    # Simulate each distinct design once, in the order it first appears.
+    order = np.argsort(first, kind="stable")
+    Xu = uniq[order]
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    which = rank[np.asarray(inverse).reshape(-1)]
+
+    result = evaluate_designs(Xu, ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
+    sims, resp = study_frames(result, ctx, np.arange(len(Xu)))
+
+    out = resp.iloc[which].reset_index(drop=True).drop(columns=["sample_id", *DESIGN_VARIABLES])
+    table = pd.concat([rows[["role", *DESIGN_VARIABLES]].reset_index(drop=True),
+                       out[["L2"]],
+                       rows[["f1_pred", "f2_pred", "max_rms_pred"]].reset_index(drop=True),
+                       out.drop(columns=["L2"])], axis=1)
+    table.insert(0, "design_id", np.arange(len(table), dtype=np.int64))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for r in ("f1", "f2", "max_rms"):
+            table[f"rel_error_{r}"] = (table[f"{r}_pred"] - table[r]) / table[r]
+        base = table.loc[table["role"] == "baseline"].iloc[0]
+        for r in ("f1", "f2"):
+            table[f"improvement_{r}_percent"] = (base[r] - table[r]) / base[r] * 100.0
+    lead = ["design_id", "role", *DESIGN_VARIABLES, "L2", "f1_pred", "f2_pred", "max_rms_pred",
+            "f1", "f2", "max_rms", "rel_error_f1", "rel_error_f2", "rel_error_max_rms", "feasible",
+            "status", "message", "improvement_f1_percent", "improvement_f2_percent"]
+    table = table[lead + [c for c in table.columns if c not in lead]]
+
+    parts = []
+    for i in np.flatnonzero(table["role"].isin(CONDITION_ROLES).to_numpy()):
+        c = sims.loc[sims["sample_id"] == which[i]].copy()
+        c["sample_id"] = int(table.at[i, "design_id"])
+        c.insert(1, "role", table.at[i, "role"])
+        parts.append(c)
+    conditions = (pd.concat(parts, ignore_index=True).rename(columns={"sample_id": "design_id"}))
+    return table, conditions

@@ -1,0 +1,381 @@
+"""Metamodels of the study's responses behind one fit / predict interface.
+
+The candidates of ``config.METAMODELS`` (paper Section 4.3: Kriging, RBF and a
+response surface), each a small class following scikit-learn's estimator
+contract:
+
+- ``kriging``: SMT ``KRG`` (constant trend, squared-exponential kernel,
+  hyperparameters by COBYLA). Conditioning and fit failures are checked and
+  reported in ``info``; the fallback is SMT's estimated noise (``eval_noise``).
+- ``rbf``: SMT ``RBF`` (Gaussian basis), interpolating (``reg`` tiny) with a
+  fixed width ``d0`` and a linear trend.
+- ``rbf_regularized``: SMT ``RBF`` with ``d0`` and ``reg`` chosen by k-fold
+  cross-validation over a small grid, on the training data given to ``fit``
+  only.
+- ``quadratic``: the full second-order response surface (21 terms in five
+  variables) by least squares, scikit-learn.
+
+Every model sees the inputs scaled to the unit cube with the design bounds
+given at construction (so ``d0`` and the Kriging length scales are in
+bound-widths) and the response standardised (zero mean, unit deviation; after
+``log`` with ``log_response=True``); ``predict`` undoes both. The integer n is
+treated as a continuous input on its scaled range: the metamodels are only
+ever evaluated at integer n by the later stages, and a continuous fit through
+four levels is what the paper's surrogates do.
+
+Fitted models pickle with joblib (SMT's RBF rebuilds its C extension object on
+unpickling, KRG is plain numpy).
+"""
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from .config import METAMODELS
+
+BLAS_THREADS = 1  # per fit / predict: multithreaded BLAS was 20x slower for these small systems under load
+PREDICT_CHUNK = 4096  # rows per predict call (SMT's Kriging builds n x n_train x d distance arrays)
+
+# Kriging (SMT KRG) settings and fallback chain.
+KRIGING_HYPER_OPT = "Cobyla"  # ~10x faster than SMT's default TNC at equal accuracy (STACK-NOTES)
+KRIGING_MAX_CONDITION = 1e16  # correlation matrices worse than this are refit with estimated noise
+KRIGING_MAX_TRAIN_NRMSE = 1e-2  # an interpolator missing its own training points this much has failed
+
+# RBF settings.
+RBF_D0 = 1.0  # Gaussian width of the interpolating RBF [bound-widths]: smooth responses (see README)
+RBF_REG_INTERPOLATING = 1e-10  # diagonal regularisation of the interpolating RBF (SMT's default)
+RBF_POLY_DEGREE = 1  # linear global trend: tames the Gaussian basis near the bounds
+RBF_D0_GRID = (0.25, 0.5, 1.0, 2.0, 4.0)  # widths tried by rbf_regularized [bound-widths]
+RBF_REG_GRID = (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1)  # regularisations tried (on the standardised response)
+RBF_CV_FOLDS = 5  # inner folds of rbf_regularized's tuning
+
+
+class SurrogateFitError(RuntimeError):
+    """A metamodel could not be fitted (its message says why; ``info`` of the model has the details)."""
+
+
+def make_surrogate(name, lower, upper, seed=0, log_response=False):
+    """An unfitted metamodel by name.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`METAMODELS`.
+    lower, upper : array_like, shape (d,)
+        Bounds of the inputs in natural units (DESIGN_VARIABLES order: L1, L3,
+        Dz, Dd [m], n [-]); inputs are scaled to [0, 1] with them.
+    seed : int
+        Seeds the Kriging multistart and rbf_regularized's folds.
+    log_response : bool
+        Fit log(y) and predict exp of the fit (y must be > 0).
+
+    Returns
+    -------
+    Surrogate
+        With ``fit(X, y) -> self``, ``predict(X) -> ndarray (n,)``, ``name``,
+        ``fit_time_s`` and ``info``.
+    """
+    try:
+        cls = _CLASSES[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown metamodel {name!r}; allowed: {', '.join(METAMODELS)}") from None
+    return cls(lower, upper, seed=seed, log_response=log_response)
+
+
+class Surrogate:
+    """Shared scaling, response transform, timing and checks; subclasses fit ``(U, z)``.
+
+    Attributes
+    ----------
+    name : str
+    fit_time_s : float
+        Wall time of the last ``fit`` [s] (NaN before).
+    info : dict
+        What the fit chose and how it went (JSON-serialisable).
+    """
+
+    name = "surrogate"
+
+    def __init__(self, lower, upper, seed=0, log_response=False):
+        self.lower = np.asarray(lower, dtype=float).ravel()
+        self.upper = np.asarray(upper, dtype=float).ravel()
+        if self.lower.shape != self.upper.shape or not np.all(self.upper > self.lower):
+            raise ValueError(f"bounds must have equal length and upper > lower; got {self.lower}, {self.upper}")
+        self.seed = int(seed)
+        self.log_response = bool(log_response)
+        self.fit_time_s = float("nan")
+        self.info = {}
+        self.n_train = 0
+        self._y_mean = 0.0
+        self._y_std = 1.0
+        self._fitted = False
+
+    def __repr__(self):
+        return f"{type(self).__name__}(name={self.name!r}, fitted={self._fitted}, n_train={self.n_train})"
+
+    # -- scaling -----------------------------------------------------------
+    def _scale(self, X):
+        X = np.asarray(X, dtype=float)
+        if X.ndim != 2 or X.shape[1] != self.lower.size:
+            raise ValueError(f"X must have shape (n, {self.lower.size}); got {X.shape}")
+        if not np.all(np.isfinite(X)):
+            raise ValueError("X must be finite")
+        return (X - self.lower) / (self.upper - self.lower)
+
+    def _forward(self, y):
+        y = np.asarray(y, dtype=float).ravel()
+        if not np.all(np.isfinite(y)):
+            raise ValueError("y must be finite (drop failed designs before fitting)")
+        if self.log_response:
+            if np.any(y <= 0):
+                raise ValueError("log_response=True needs y > 0; found values <= 0")
+            y = np.log(y)
+        return y
+
+    # -- estimator interface ------------------------------------------------
+    def fit(self, X, y):
+        """Fit on designs ``X`` (n, d) in natural units and responses ``y`` (n,)."""
+        U = self._scale(X)
+        t = self._forward(y)
+        if len(t) != len(U):
+            raise ValueError(f"X has {len(U)} rows but y has {len(t)}")
+        if len(t) < 2:
+            raise ValueError("need at least 2 training points")
+        self._y_mean = float(np.mean(t))
+        std = float(np.std(t))
+        self._y_std = std if std > 0 else 1.0
+        z = (t - self._y_mean) / self._y_std
+        self.info = {}
+        t0 = time.perf_counter()
+        with threadpool_limits(BLAS_THREADS):
+            self._fit(U, z)
+        self.fit_time_s = time.perf_counter() - t0
+        self.n_train = len(z)
+        self._fitted = True
+        return self
+
+    def predict(self, X):
+        """Predicted responses at ``X`` (n, d), natural units -> ndarray, shape (n,)."""
+        if not self._fitted:
+            raise RuntimeError(f"{self.name} metamodel is not fitted: call fit(X, y) first")
+        U = self._scale(X)
+        z = np.empty(len(U))
+        with threadpool_limits(BLAS_THREADS):
+            for i in range(0, len(U), PREDICT_CHUNK):
+                z[i:i + PREDICT_CHUNK] = self._predict(U[i:i + PREDICT_CHUNK])
+        t = self._y_mean + self._y_std * z
+        return np.exp(t) if self.log_response else t
+
+    def _fit(self, U, z):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _predict(self, U):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+# ---------------------------------------------------------------------------
+# Kriging
+# ---------------------------------------------------------------------------
+def _kriging_attempts():
+    """Options tried in order: plain interpolating KRG, then KRG with estimated noise."""
+    return [("interpolating", {}), ("eval_noise", {"eval_noise": True})]
+
+
+class KrigingSurrogate(Surrogate):
+    """Ordinary Kriging (SMT KRG), squared-exponential kernel, constant trend.
+
+    ``info`` holds ``theta`` (one inverse squared length scale per scaled
+    input), ``theta_at_bound``, ``noise`` (if estimated), ``likelihood``,
+    ``condition_number`` (of the correlation matrix with nugget/noise),
+    ``fallback`` (None or the option that replaced the plain fit) and
+    ``attempts`` (each tried option and its outcome).
+    """
+
+    name = "kriging"
+
+    def _fit(self, U, z):
+        attempts = []
+        for label, extra in _kriging_attempts():
+            try:
+                model = self._train(U, z, extra)
+                problem = self._check(model, U, z)
+            except (np.linalg.LinAlgError, ValueError, FloatingPointError) as e:
+                model, problem = None, f"{type(e).__name__}: {e}"
+            attempts.append({"option": label, "outcome": problem or "ok"})
+            if problem is None:
+                self._model = model
+                self.info = self._describe(model, label, attempts)
+                return
+        self.info = {"attempts": attempts}
+        raise SurrogateFitError("Kriging fit failed with every fallback: "
+                                + "; ".join(f"{a['option']}: {a['outcome']}" for a in attempts)
+                                + ". Check the training data for duplicates or outliers, or use another metamodel.")
+
+    def _train(self, U, z, extra):
+        from smt.surrogate_models import KRG
+
+        model = KRG(print_global=False, hyper_opt=KRIGING_HYPER_OPT, poly="constant", corr="squar_exp",
+                    seed=self.seed, **extra)
+        model.set_training_values(U, z)
+        model.train()
+        return model
+
+    @staticmethod
+    def _condition(model):
+        C = model.optimal_par.get("C")  # Cholesky factor of the correlation matrix
+        if C is None:
+            return float("nan")
+        return float(np.linalg.cond(C) ** 2)
+
+    def _check(self, model, U, z):
+        """None if the fit is usable, else the reason."""
+        if not np.isfinite(model.optimal_rlf_value):
+            return "likelihood optimisation failed (no finite likelihood)"
+        cond = self._condition(model)
+        if not np.isfinite(cond) or cond > KRIGING_MAX_CONDITION:
+            return f"ill-conditioned correlation matrix (condition number {cond:.3g} > {KRIGING_MAX_CONDITION:.0e})"
+        zt = model.predict_values(U).ravel()
+        if not np.all(np.isfinite(zt)):
+            return "non-finite predictions at the training points"
+        if not model.options["eval_noise"]:
+            nrmse = float(np.sqrt(np.mean((zt - z) ** 2)))  # z has unit deviation
+            if nrmse > KRIGING_MAX_TRAIN_NRMSE:
+                return f"interpolator misses its training points (normalised RMSE {nrmse:.3g})"
+        return None
+
+    def _describe(self, model, label, attempts):
+        theta = np.asarray(model.optimal_theta, dtype=float).ravel()
+        lo, hi = model.options["theta_bounds"]
+        info = {
+            "corr": "squar_exp", "poly": "constant", "hyper_opt": KRIGING_HYPER_OPT,
+            "theta": [float(v) for v in theta],
+            "theta_at_bound": [bool(v <= lo * 1.0001 or v >= hi * 0.9999) for v in theta],
+            "likelihood": float(model.optimal_rlf_value),
+            "condition_number": self._condition(model),
+            "fallback": None if label == "interpolating" else label,
+            "attempts": attempts,
+        }
+        if model.options["eval_noise"]:
+            info["noise"] = float(np.ravel(model.optimal_noise)[0])  # variance, in units of var(z)
+        return info
+
+    def _predict(self, U):
+        return self._model.predict_values(U).ravel()
+
+
+# ---------------------------------------------------------------------------
+# Radial basis functions
+# ---------------------------------------------------------------------------
+def _rbf_train(U, z, d0, reg):
+    """An SMT Gaussian RBF on (U, z); raises LinAlgError for a singular system."""
+    from smt.surrogate_models import RBF
+    from scipy.linalg import LinAlgWarning
+
+    model = RBF(print_global=False, d0=float(d0), reg=float(reg), poly_degree=RBF_POLY_DEGREE)
+    model.set_training_values(U, z)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LinAlgWarning)  # singular LU: a failed fit, not a warning
+        try:
+            model.train()
+        except LinAlgWarning as e:
+            raise np.linalg.LinAlgError(str(e)) from None
+    if not np.all(np.isfinite(model.sol)):
+        raise np.linalg.LinAlgError("non-finite RBF weights")
+    return model
+
+
+class RBFSurrogate(Surrogate):
+    """Interpolating Gaussian RBF (SMT RBF): ``d0`` = :data:`RBF_D0`, reg tiny, linear trend."""
+
+    name = "rbf"
+
+    def _fit(self, U, z):
+        self._model = self._train_checked(U, z, RBF_D0, RBF_REG_INTERPOLATING)
+        self.info = {"d0": RBF_D0, "reg": RBF_REG_INTERPOLATING, "poly_degree": RBF_POLY_DEGREE,
+                     "condition_number": float(np.linalg.cond(self._model.mtx))}
+
+    @staticmethod
+    def _train_checked(U, z, d0, reg):
+        try:
+            return _rbf_train(U, z, d0, reg)
+        except np.linalg.LinAlgError as e:
+            raise SurrogateFitError(f"RBF system singular (d0={d0}, reg={reg}): {e}; "
+                                    "duplicate designs in the training data?") from None
+
+    def _predict(self, U):
+        return self._model.predict_values(U).ravel()
+
+
+class RegularizedRBFSurrogate(RBFSurrogate):
+    """Gaussian RBF with ``d0`` and ``reg`` tuned by k-fold CV on the training data.
+
+    Grid :data:`RBF_D0_GRID` x :data:`RBF_REG_GRID`, :data:`RBF_CV_FOLDS`
+    shuffled folds (seeded), pooled out-of-fold RMSE of the standardised
+    response; the best pair is refit on all the data given to ``fit``.
+    ``info`` has the choice, its CV RMSE and whether it lies on the grid's edge.
+    """
+
+    name = "rbf_regularized"
+
+    def _fit(self, U, z):
+        from sklearn.model_selection import KFold
+
+        folds = min(RBF_CV_FOLDS, len(z))
+        splits = list(KFold(n_splits=folds, shuffle=True, random_state=self.seed).split(U))
+        best = (np.inf, None, None)
+        for d0 in RBF_D0_GRID:
+            for reg in RBF_REG_GRID:
+                oof = np.empty_like(z)
+                try:
+                    for tr, te in splits:
+                        oof[te] = _rbf_train(U[tr], z[tr], d0, reg).predict_values(U[te]).ravel()
+                except np.linalg.LinAlgError:
+                    continue
+                rmse = float(np.sqrt(np.mean((oof - z) ** 2)))
+                if np.isfinite(rmse) and rmse < best[0]:
+                    best = (rmse, d0, reg)
+        cv_rmse, d0, reg = best
+        if d0 is None:
+            raise SurrogateFitError("rbf_regularized: every (d0, reg) of the grid gave a singular system; "
+                                    "duplicate designs in the training data?")
+        self._model = self._train_checked(U, z, d0, reg)
+        self.info = {"d0": d0, "reg": reg, "poly_degree": RBF_POLY_DEGREE, "cv_folds": folds,
+                     "cv_rmse_standardised": cv_rmse,
+                     "on_grid_edge": bool(d0 in (RBF_D0_GRID[0], RBF_D0_GRID[-1])
+                                          or reg in (RBF_REG_GRID[0], RBF_REG_GRID[-1])),
+                     "condition_number": float(np.linalg.cond(self._model.mtx))}
+
+
+# ---------------------------------------------------------------------------
+# Quadratic response surface
+# ---------------------------------------------------------------------------
+class QuadraticSurrogate(Surrogate):
+    """Full second-order polynomial (constant, linear, squares, products) by least squares."""
+
+    name = "quadratic"
+
+    def _fit(self, U, z):
+        from sklearn.linear_model import LinearRegression
+        from sklearn.pipeline import make_pipeline
+        from sklearn.preprocessing import PolynomialFeatures
+
+        self._model = make_pipeline(PolynomialFeatures(degree=2), LinearRegression()).fit(U, z)
+        n_terms = self._model[0].n_output_features_
+        if len(z) < n_terms:
+            self.info = {"n_terms": int(n_terms), "underdetermined": True}
+        else:
+            self.info = {"n_terms": int(n_terms), "underdetermined": False}
+
+    def _predict(self, U):
+        return self._model.predict(U)
+
+
+_CLASSES = {
+    "kriging": KrigingSurrogate,
+    "rbf": RBFSurrogate,
+    "rbf_regularized": RegularizedRBFSurrogate,
+    "quadratic": QuadraticSurrogate,
+}
