@@ -123,154 +123,176 @@ def _forces(t, xs, vs, p, tab_lnp):
     return acc, F_cs, w, F_k, F_c, G, F_stop, OK
 
 
-@njit(cache=True)
-def _rk4(t, xs, vs, dt, p, tab_lnp):
-    """One classical RK4 step; returns (xs, vs, code) with code != 0 if a trial stage failed."""
-    a1 = _forces(t, xs, vs, p, tab_lnp)
-    h2 = 0.5 * dt
-    a2 = _forces(t + h2, xs + h2 * vs, vs + h2 * a1[0], p, tab_lnp)
-    if a2[7] != OK:
-        return xs, vs, a2[7]
-    v2 = vs + h2 * a1[0]
-    a3 = _forces(t + h2, xs + h2 * v2, vs + h2 * a2[0], p, tab_lnp)
-    if a3[7] != OK:
-        return xs, vs, a3[7]
-    v3 = vs + h2 * a2[0]
-    a4 = _forces(t + dt, xs + dt * v3, vs + dt * a3[0], p, tab_lnp)
-    if a4[7] != OK:
-        return xs, vs, a4[7]
-    v4 = vs + dt * a3[0]
-    xn = xs + dt / 6.0 * (vs + 2.0 * v2 + 2.0 * v3 + v4)
-    vn = vs + dt / 6.0 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
-    return xn, vn, OK
+class Integrator:
+    """Compiled RK4 stepping and period driver around a force law.
 
-
-@njit(cache=True)
-def _step(t, xs, vs, dt, p, tab_lnp):
-    """RK4 step, redone in substeps if a trial stage leaves the model's reach.
-
-    Returns (xs, vs, code); code != 0 only when the trajectory itself (a
-    substep's starting point) or a substep's trial stages leave the reach.
+    ``forces(t, xs, vs, p, tab_lnp)`` must return (acc, F_cs, w, F_k, F_c, G,
+    F_stop, code) like :func:`_forces`. The ISU model uses :data:`ISU`; the
+    tests build one around a linear spring-damper to check the integrator and
+    the steady-state driver against a closed-form solution.
     """
-    xn, vn, code = _rk4(t, xs, vs, dt, p, tab_lnp)
-    if code == OK:
-        return xn, vn, OK
-    hs = dt / SUBSTEPS
-    for m in range(SUBSTEPS):
-        ts = t + m * hs
-        if m > 0:
-            chk = _forces(ts, xs, vs, p, tab_lnp)
-            if chk[7] != OK:
-                return xs, vs, chk[7]
-        xs, vs, code = _rk4(ts, xs, vs, hs, p, tab_lnp)
-        if code != OK:
-            return xs, vs, code
-    return xs, vs, OK
+
+    def __init__(self, forces):
+        self.forces = forces
+
+        @njit(cache=True)
+        def _rk4(t, xs, vs, dt, p, tab_lnp):
+            """One classical RK4 step; returns (xs, vs, code) with code != 0 if a trial stage failed."""
+            a1 = forces(t, xs, vs, p, tab_lnp)
+            h2 = 0.5 * dt
+            a2 = forces(t + h2, xs + h2 * vs, vs + h2 * a1[0], p, tab_lnp)
+            if a2[7] != OK:
+                return xs, vs, a2[7]
+            v2 = vs + h2 * a1[0]
+            a3 = forces(t + h2, xs + h2 * v2, vs + h2 * a2[0], p, tab_lnp)
+            if a3[7] != OK:
+                return xs, vs, a3[7]
+            v3 = vs + h2 * a2[0]
+            a4 = forces(t + dt, xs + dt * v3, vs + dt * a3[0], p, tab_lnp)
+            if a4[7] != OK:
+                return xs, vs, a4[7]
+            v4 = vs + dt * a3[0]
+            xn = xs + dt / 6.0 * (vs + 2.0 * v2 + 2.0 * v3 + v4)
+            vn = vs + dt / 6.0 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
+            return xn, vn, OK
 
 
-@njit(cache=True)
-def advance(Y, P, nper, nsteps, tab_lnp, stats, Yend, status):
-    """Integrate each simulation ``nper[i]`` forcing periods from phase 0.
+        @njit(cache=True)
+        def _step(t, xs, vs, dt, p, tab_lnp):
+            """RK4 step, redone in substeps if a trial stage leaves the model's reach.
 
-    Parameters
-    ----------
-    Y : ndarray, shape (n, 2)
-        State (x_s [m], x_s' [m/s]) at phase 0; overwritten with the final state.
-    P : ndarray, shape (n, N_COLS)
-        Parameter rows.
-    nper, nsteps : ndarray of int, shape (n,)
-        Periods to integrate (0 skips the row) and RK4 steps per period.
-    tab_lnp : ndarray, shape (n_tables, n_points)
-        ln P of the reference-EOS tables (a dummy row when none is used).
-    stats : ndarray, shape (n, max(nper), N_STATS)
-        Per-period statistics (output).
-    Yend : ndarray, shape (n, max(nper), 2)
-        State at the end of each period (output).
-    status : ndarray of int, shape (n,)
-        Set to a failure code when the trajectory leaves the model's reach;
-        rows with a nonzero status are skipped.
-    """
-    n = Y.shape[0]
-    for i in range(n):
-        if nper[i] == 0 or status[i] != OK:
-            continue
-        p = P[i]
-        N = nsteps[i]
-        dt = 2.0 * np.pi / p[C_OMEGA] / N
-        xs = Y[i, 0]
-        vs = Y[i, 1]
-        for k in range(nper[i]):
-            sq = 0.0
-            peak = 0.0
-            side = 0.0
-            wmin = np.inf
-            wmax = -np.inf
-            stopf = 0.0
-            for s in range(N):
-                t = s * dt
-                f = _forces(t, xs, vs, p, tab_lnp)
+            Returns (xs, vs, code); code != 0 only when the trajectory itself (a
+            substep's starting point) or a substep's trial stages leave the reach.
+            """
+            xn, vn, code = _rk4(t, xs, vs, dt, p, tab_lnp)
+            if code == OK:
+                return xn, vn, OK
+            hs = dt / SUBSTEPS
+            for m in range(SUBSTEPS):
+                ts = t + m * hs
+                if m > 0:
+                    chk = forces(ts, xs, vs, p, tab_lnp)
+                    if chk[7] != OK:
+                        return xs, vs, chk[7]
+                xs, vs, code = _rk4(ts, xs, vs, hs, p, tab_lnp)
+                if code != OK:
+                    return xs, vs, code
+            return xs, vs, OK
+
+
+        @njit(cache=True)
+        def advance(Y, P, nper, nsteps, tab_lnp, stats, Yend, status):
+            """Integrate each simulation ``nper[i]`` forcing periods from phase 0.
+
+            Parameters
+            ----------
+            Y : ndarray, shape (n, 2)
+                State (x_s [m], x_s' [m/s]) at phase 0; overwritten with the final state.
+            P : ndarray, shape (n, N_COLS)
+                Parameter rows.
+            nper, nsteps : ndarray of int, shape (n,)
+                Periods to integrate (0 skips the row) and RK4 steps per period.
+            tab_lnp : ndarray, shape (n_tables, n_points)
+                ln P of the reference-EOS tables (a dummy row when none is used).
+            stats : ndarray, shape (n, max(nper), N_STATS)
+                Per-period statistics (output).
+            Yend : ndarray, shape (n, max(nper), 2)
+                State at the end of each period (output).
+            status : ndarray of int, shape (n,)
+                Set to a failure code when the trajectory leaves the model's reach;
+                rows with a nonzero status are skipped.
+            """
+            n = Y.shape[0]
+            for i in range(n):
+                if nper[i] == 0 or status[i] != OK:
+                    continue
+                p = P[i]
+                N = nsteps[i]
+                dt = 2.0 * np.pi / p[C_OMEGA] / N
+                xs = Y[i, 0]
+                vs = Y[i, 1]
+                for k in range(nper[i]):
+                    sq = 0.0
+                    peak = 0.0
+                    side = 0.0
+                    wmin = np.inf
+                    wmax = -np.inf
+                    stopf = 0.0
+                    for s in range(N):
+                        t = s * dt
+                        f = forces(t, xs, vs, p, tab_lnp)
+                        if f[7] != OK:
+                            status[i] = f[7]
+                            break
+                        acc = f[0]
+                        sq += acc * acc
+                        peak = max(peak, abs(acc))
+                        side = max(side, abs(f[1]))
+                        wmin = min(wmin, f[2])
+                        wmax = max(wmax, f[2])
+                        stopf = max(stopf, abs(f[6]))
+                        xs, vs, code = _step(t, xs, vs, dt, p, tab_lnp)
+                        if code != OK:
+                            status[i] = code
+                            break
+                    if status[i] != OK:
+                        break
+                    stats[i, k, S_MEANSQ] = sq / N
+                    stats[i, k, S_PEAKACC] = peak
+                    stats[i, k, S_SIDE] = side
+                    stats[i, k, S_WMIN] = wmin
+                    stats[i, k, S_WMAX] = wmax
+                    stats[i, k, S_PEN] = max(max(wmax - p[C_LJA], p[C_LRE] - wmin), 0.0)
+                    stats[i, k, S_STOPF] = stopf
+                    Yend[i, k, 0] = xs
+                    Yend[i, k, 1] = vs
+                Y[i, 0] = xs
+                Y[i, 1] = vs
+
+
+        @njit(cache=True)
+        def trajectory(y0, p, nsteps, nper, tab_lnp):
+            """Time history of one simulation over ``nper`` periods from state y0 at phase 0.
+
+            Returns an array of shape (nper * nsteps + 1, 9): t, x_s, x_s', w, acc,
+            F_cs, F_k, F_c, G (the last row at the end time), and the status code.
+            """
+            dt = 2.0 * np.pi / p[C_OMEGA] / nsteps
+            out = np.full((nper * nsteps + 1, 9), np.nan)
+            xs = y0[0]
+            vs = y0[1]
+            code = OK
+            for k in range(nper * nsteps + 1):
+                t = (k % nsteps) * dt
+                f = forces(t, xs, vs, p, tab_lnp)
+                out[k, 0] = k * dt
+                out[k, 1] = xs
+                out[k, 2] = vs
                 if f[7] != OK:
-                    status[i] = f[7]
+                    code = f[7]
                     break
-                acc = f[0]
-                sq += acc * acc
-                peak = max(peak, abs(acc))
-                side = max(side, abs(f[1]))
-                wmin = min(wmin, f[2])
-                wmax = max(wmax, f[2])
-                stopf = max(stopf, abs(f[6]))
+                out[k, 3] = f[2]
+                out[k, 4] = f[0]
+                out[k, 5] = f[1]
+                out[k, 6] = f[3]
+                out[k, 7] = f[4]
+                out[k, 8] = f[5]
+                if k == nper * nsteps:
+                    break
                 xs, vs, code = _step(t, xs, vs, dt, p, tab_lnp)
                 if code != OK:
-                    status[i] = code
                     break
-            if status[i] != OK:
-                break
-            stats[i, k, S_MEANSQ] = sq / N
-            stats[i, k, S_PEAKACC] = peak
-            stats[i, k, S_SIDE] = side
-            stats[i, k, S_WMIN] = wmin
-            stats[i, k, S_WMAX] = wmax
-            stats[i, k, S_PEN] = max(max(wmax - p[C_LJA], p[C_LRE] - wmin), 0.0)
-            stats[i, k, S_STOPF] = stopf
-            Yend[i, k, 0] = xs
-            Yend[i, k, 1] = vs
-        Y[i, 0] = xs
-        Y[i, 1] = vs
+            return out, code
+
+        self.rk4 = _rk4
+        self.step = _step
+        self.advance = advance
+        self.trajectory = trajectory
 
 
-@njit(cache=True)
-def trajectory(y0, p, nsteps, nper, tab_lnp):
-    """Time history of one simulation over ``nper`` periods from state y0 at phase 0.
-
-    Returns an array of shape (nper * nsteps + 1, 9): t, x_s, x_s', w, acc,
-    F_cs, F_k, F_c, G (the last row at the end time), and the status code.
-    """
-    dt = 2.0 * np.pi / p[C_OMEGA] / nsteps
-    out = np.full((nper * nsteps + 1, 9), np.nan)
-    xs = y0[0]
-    vs = y0[1]
-    code = OK
-    for k in range(nper * nsteps + 1):
-        t = (k % nsteps) * dt
-        f = _forces(t, xs, vs, p, tab_lnp)
-        out[k, 0] = k * dt
-        out[k, 1] = xs
-        out[k, 2] = vs
-        if f[7] != OK:
-            code = f[7]
-            break
-        out[k, 3] = f[2]
-        out[k, 4] = f[0]
-        out[k, 5] = f[1]
-        out[k, 6] = f[3]
-        out[k, 7] = f[4]
-        out[k, 8] = f[5]
-        if k == nper * nsteps:
-            break
-        xs, vs, code = _step(t, xs, vs, dt, p, tab_lnp)
-        if code != OK:
-            break
-    return out, code
+ISU = Integrator(_forces)
+advance = ISU.advance
+trajectory = ISU.trajectory
 
 
 # ---------------------------------------------------------------------------
@@ -534,7 +556,7 @@ def _orbit_check(hist, idx, P, k, settings):
     return converged, near, e_now
 
 
-def _shoot(y0, P_rows, k, nsteps, tables, settings):
+def _shoot(y0, P_rows, k, nsteps, tables, settings, integrator):
     """Newton's method on the k-period map for rows starting at y0.
 
     Returns (y, ok): the periodic state and whether it was accepted (converged,
@@ -561,7 +583,7 @@ def _shoot(y0, P_rows, k, nsteps, tables, settings):
         stats = np.zeros((3 * L, maxk, N_STATS))
         Yend = np.zeros((3 * L, maxk, 2))
         status = np.zeros(3 * L, dtype=np.int64)
-        advance(Yb, Pb, kb, nb, tables, stats, Yend, status)
+        integrator.advance(Yb, Pb, kb, nb, tables, stats, Yend, status)
         good = (status.reshape(3, L) == OK).all(axis=0)
         phi = Yb[:L]
         F = (phi - y[live]) / scale[live]
@@ -603,14 +625,15 @@ def _minimal_period(states, p, k, tol):
     return k
 
 
-def simulate_cases(cases: Cases, settings: RideSettings = RideSettings()) -> RideResult:
+def simulate_cases(cases: Cases, settings: RideSettings = RideSettings(), integrator: Integrator = ISU) -> RideResult:
     """Run every simulation of ``cases`` to its periodic steady state."""
+    advance = integrator.advance
     P = cases.P
     m = len(P)
     nsteps = settings.steps_per_period(cases.frequency)
     period = 1.0 / cases.frequency
     maxp = np.maximum(np.ceil(settings.max_time / period).astype(np.int64), 1)
-    cap = int(maxp.max()) + 2 * settings.max_orbit
+    cap = max(int(maxp.max()), 3 * settings.max_orbit) + 2 * settings.max_orbit
     hist = _History(m, cap)
     status = np.where(cases.status == "ok", OK, -1).astype(np.int64)
     converged_k = np.zeros(m, dtype=np.int64)
@@ -650,7 +673,7 @@ def simulate_cases(cases: Cases, settings: RideSettings = RideSettings()) -> Rid
         if settings.shooting and pending.size:
             cand = pending[(near_k[pending] > 0) & (hist.count[pending] >= shoot_next[pending])]
             if cand.size:
-                ycand, ok = _shoot(Y[cand], P[cand], near_k[cand], nsteps[cand], cases.tables, settings)
+                ycand, ok = _shoot(Y[cand], P[cand], near_k[cand], nsteps[cand], cases.tables, settings, integrator)
                 acc = cand[ok]
                 Y[acc] = ycand[ok]
                 converged_k[acc] = near_k[acc]
@@ -703,7 +726,8 @@ def simulate_cases(cases: Cases, settings: RideSettings = RideSettings()) -> Rid
         if code == NO_PERIODIC:
             continue
         for i in np.flatnonzero(status == code):
-            msg[i] = f"{text} (t = {settle[i]:.2f} s into the run)"
+            j = hist.count[i]
+            msg[i] = f"{text} (in forcing period {j + 1} of the run, t = {j * period[i]:.2f}..{(j + 1) * period[i]:.2f} s)"
     ok = status == OK
     for name in RESULT_FIELDS:
         out[name][~ok] = np.nan

@@ -1,0 +1,171 @@
+"""The compiled ride model: integrator, steady-state driver, failures.
+
+Independent values: the closed-form steady state of a linear spring-damper
+run through the same integrator and driver, a tight-tolerance solve_ivp
+integration of the ISU built from the array functions, and the figures of
+MODEL.md section 7 (an independent implementation of MODEL.md).
+"""
+import numpy as np
+import pytest
+from numba import njit
+
+from pipeline.model import BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN, RideSettings, StudySettings, evaluate_designs, sun2025
+from pipeline.model import ride
+from pipeline.model.ride_scipy import simulate_scipy
+
+P = sun2025()
+
+
+# -- the integrator on a linear spring-damper ------------------------------
+
+@njit(cache=True)
+def _linear_forces(t, xs, vs, p, tab):
+    """m x'' = k (q - x) + c (q' - x'): base-excited linear oscillator."""
+    amp, om = p[ride.C_AMP], p[ride.C_OMEGA]
+    w = amp * np.sin(om * t) - xs
+    wd = amp * om * np.cos(om * t) - vs
+    acc = (p[ride.C_KSTOP] * w + p[ride.C_CCOMP] * wd) / p[ride.C_MS]
+    return acc, 0.0, w, 0.0, 0.0, 1.0, 0.0, ride.OK
+
+
+LINEAR = ride.Integrator(_linear_forces)
+
+
+def _linear_cases(k, c, m, f, A):
+    Pm = np.zeros((1, ride.N_COLS))
+    Pm[0, ride.C_KSTOP], Pm[0, ride.C_CCOMP], Pm[0, ride.C_MS] = k, c, m
+    Pm[0, ride.C_AMP], Pm[0, ride.C_OMEGA] = A, 2 * np.pi * f
+    Pm[0, ride.C_LJA], Pm[0, ride.C_LRE] = 1e9, -1e9
+    return ride.Cases(P=Pm, tables=np.zeros((1, 2)), status=np.array(["ok"], dtype=object),
+                      message=np.array([""], dtype=object), frequency=np.array([float(f)]),
+                      amplitude=np.array([float(A)]))
+
+
+def _closed_form_rms(k, c, m, f, A):
+    om = 2 * np.pi * f
+    H = (k + 1j * c * om) / (k - m * om ** 2 + 1j * c * om)  # body / road displacement
+    return om ** 2 * abs(H) * A / np.sqrt(2), om ** 2 * abs(H) * A
+
+
+@pytest.mark.parametrize("k, c, f", [(3.0e5, 2.0e4, 1.0), (3.0e5, 4.0e3, 2.0), (1.2e6, 1.5e4, 3.0)])
+@pytest.mark.parametrize("shooting", [True, False])
+def test_linear_oscillator_matches_closed_form(k, c, f, shooting):
+    m, A = 3000.0, 0.05
+    res = ride.simulate_cases(_linear_cases(k, c, m, f, A), RideSettings(shooting=shooting), integrator=LINEAR)
+    rms, peak = _closed_form_rms(k, c, m, f, A)
+    assert res.status[0] == "ok", res.message[0]
+    assert res.orbit_periods[0] == 1
+    assert res.rms_acceleration[0] == pytest.approx(rms, rel=1e-6)
+    assert res.peak_acceleration[0] == pytest.approx(peak, rel=1e-3)  # sampled at the steps
+
+
+def test_integrator_is_fourth_order():
+    k, c, m, f, A = 1.2e6, 1.5e4, 3000.0, 3.0, 0.05
+    exact, _ = _closed_form_rms(k, c, m, f, A)
+    errs = []
+    for n in (40, 80):
+        r = ride.simulate_cases(_linear_cases(k, c, m, f, A),
+                                RideSettings(min_steps_per_period=n, max_step=1.0), integrator=LINEAR)
+        errs.append(abs(r.rms_acceleration[0] / exact - 1))
+    assert errs[0] / errs[1] == pytest.approx(16, rel=0.25)
+
+
+# -- the ISU model against an independent solve_ivp run --------------------
+
+CASES = [(BASELINE_DESIGN, 20.0, 3.0, 0.05), (BASELINE_DESIGN, 120.0, 1.0, 0.05),
+         (PAPER_OPTIMUM_DESIGN, 70.0, 3.0, 0.05), (PAPER_OPTIMUM_DESIGN, 20.0, 1.0, 0.05)]
+
+
+@pytest.mark.parametrize("design, T, f, A", CASES)
+def test_rms_matches_tight_solve_ivp(design, T, f, A):
+    d = [design[k] for k in ("L1", "L3", "Dz", "Dd", "n")]
+    ref = simulate_scipy(d, T, f, A, P, rtol=1e-9, atol=1e-11, rms_rtol=1e-6)
+    ours = ride.simulate_cases(ride.build_cases(*d, T, f, A, P))
+    assert ours.status[0] == "ok"
+    assert ours.rms_acceleration[0] == pytest.approx(ref["rms_acceleration"], rel=1e-3)
+    assert ours.max_side_force[0] == pytest.approx(ref["max_side_force"], rel=2e-3)
+
+
+@pytest.mark.parametrize("design, T, f, A", CASES + [(BASELINE_DESIGN, 20.0, 3.0, 0.2)])
+def test_tighter_tolerance_and_longer_run_change_rms_below_0p1_percent(design, T, f, A):
+    d = [design[k] for k in ("L1", "L3", "Dz", "Dd", "n")]
+    cases = ride.build_cases(*d, T, f, A, P)
+    base = ride.simulate_cases(cases)
+    tight = ride.simulate_cases(cases, RideSettings(max_step=2.5e-4, state_tol=1e-9, rms_rtol=1e-6))
+    longer = ride.simulate_cases(cases, RideSettings(window_orbits=12, shooting=False, max_time=600.0))
+    for other in (tight, longer):
+        assert other.status[0] == "ok"
+        assert other.rms_acceleration[0] == pytest.approx(base.rms_acceleration[0], rel=1e-3)
+        assert other.orbit_periods[0] == base.orbit_periods[0]
+
+
+def test_baseline_at_0p2m_3hz_settles_on_period_two_orbit():
+    """MODEL.md section 6: single-period RMS alternates 50.9 / 31.4 m/s^2."""
+    out = ride.steady_trajectory(BASELINE_DESIGN, 20.0, 3.0, 0.2, P, orbits=2)
+    assert out["orbit_periods"] == 2
+    acc = out["history"]["acc"][:-1].reshape(4, -1)
+    per = np.sort(np.sqrt((acc ** 2).mean(axis=1))[:2])
+    assert per == pytest.approx([31.4, 50.9], abs=0.15)
+    assert out["stop_penetration"] == pytest.approx(0.034, abs=0.002)  # hits the jounce stop by ~34 mm
+
+
+def test_study_figures_of_model_md():
+    """MODEL.md section 7: baseline f1 3.18 / f2 5429 N; the paper's optimum 17.90 / 5007 N (0.05 m);
+    baseline 63.2 / 31.6 kN at 0.2 m."""
+    st = StudySettings.grid([20, 70, 120], [1, 2, 3], 0.05)
+    r = evaluate_designs([BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN], st, P)
+    assert r.f1 == pytest.approx([3.18, 17.90], abs=0.01)
+    assert r.f2 == pytest.approx([5429, 5007], abs=2)
+    assert r.L2[0] == pytest.approx(0.12991, abs=1e-5)
+    assert not r.feasible[0]  # L2 just under 0.13 m
+    assert r.rms.max(axis=1)[0] < 2.4
+    opt_1hz = r.rides.stop_penetration.reshape(2, 9)[1, [0, 3, 6]]
+    assert np.all((opt_1hz > 0.015) & (opt_1hz < 0.02))  # rides the rebound stop at 1 Hz
+    st2 = StudySettings.grid([20, 70, 120], [1, 2, 3], 0.2)
+    r2 = evaluate_designs([BASELINE_DESIGN], st2, P)
+    assert r2.f1[0] == pytest.approx(63.2, abs=0.1)
+    assert r2.f2[0] == pytest.approx(31.6e3, rel=2e-3)
+
+
+# -- failures are results with a status and a message ----------------------
+
+def test_arm_reaching_vertical_is_failed_with_message():
+    cases = ride.build_cases(0.4, 0.23, 3e-3, 5e-3, 3, 20.0, 3.0, 0.4, P.replace(k_stop=1e5))
+    r = ride.simulate_cases(cases)
+    assert r.status[0] == "failed"
+    assert "vertical" in r.message[0]
+    assert np.isnan(r.rms_acceleration[0])
+
+
+def test_no_periodic_state_within_cap_is_failed():
+    d = [PAPER_OPTIMUM_DESIGN[k] for k in ("L1", "L3", "Dz", "Dd", "n")]
+    r = ride.simulate_cases(ride.build_cases(*d, 20.0, 1.0, 0.05, P), RideSettings(max_time=3.0))
+    assert r.status[0] == "failed"
+    assert "no periodic steady state" in r.message[0]
+
+
+def test_arm_too_short_is_failed_before_simulating():
+    st = StudySettings.grid([20], [1], 0.05)
+    r = evaluate_designs([[0.15, 0.23, 3e-3, 5e-3, 3]], st, P)
+    assert r.status[0] == "failed" and "L1 must exceed" in r.message[0]
+    assert np.isnan(r.f1[0]) and not r.feasible[0]
+
+
+def test_every_failed_simulation_has_a_message_and_every_ok_one_numbers():
+    rng = np.random.default_rng(3)
+    X = np.column_stack([rng.uniform(0.35, 0.6, 12), rng.uniform(0.2, 0.36, 12), rng.uniform(2e-3, 6e-3, 12),
+                         rng.uniform(4e-3, 12e-3, 12), rng.integers(2, 6, 12)])
+    r = evaluate_designs(X, StudySettings.grid([20], [3], 0.2), P.replace(k_stop=3e5)).rides
+    ok = r.status == "ok"
+    assert all(m for m in r.message[~ok])
+    for name in ride.RESULT_FIELDS:
+        assert np.all(np.isfinite(getattr(r, name)[ok]))
+        assert np.all(np.isnan(getattr(r, name)[~ok]))
+
+
+def test_results_do_not_depend_on_batch_composition():
+    d = np.array([[0.4, 0.23, 3e-3, 5e-3, 3], [0.5282, 0.3498, 0.005794, 0.01196, 2], [0.45, 0.3, 4e-3, 8e-3, 4]])
+    st = StudySettings.grid([20, 120], [1, 3], 0.05)
+    together = evaluate_designs(d, st, P)
+    alone = [evaluate_designs(d[i:i + 1], st, P) for i in range(3)]
+    np.testing.assert_array_equal(together.rms, np.vstack([a.rms for a in alone]))
