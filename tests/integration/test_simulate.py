@@ -1,0 +1,152 @@
+"""The sample and simulate stages on the smoke config, with the real model:
+resume after kill -9, determinism, bad configs and damaged artifacts, the dask backend."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from pipeline.config import load_config
+from pipeline.runner import run_stage
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SMOKE = os.path.join(ROOT, "configs", "smoke.yaml")
+
+
+def _cfg(tmp, *extra):
+    return load_config(SMOKE, overrides=[f"run.data_dir={tmp}", *extra])
+
+
+def _isu(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "pipeline.cli", *args], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+@pytest.fixture(scope="module")
+def reference_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("ref")
+    cfg = _cfg(tmp)
+    run_stage("sample", cfg, log=lambda s: None)
+    run_stage("simulate", cfg, log=lambda s: None)
+    return cfg, tmp / "smoke"
+
+
+def test_simulate_artifacts_have_their_columns(reference_run):
+    cfg, path = reference_run
+    sims = pd.read_parquet(path / "simulations.parquet")
+    resp = pd.read_parquet(path / "responses.parquet")
+    assert len(resp) == cfg.sample.n_samples and len(sims) == cfg.sample.n_samples * 2
+    for col in ("sample_id", "condition_id", "status", "message", "rms_acceleration", "peak_acceleration",
+                "max_side_force", "travel_min", "travel_max", "stop_penetration"):
+        assert col in sims.columns
+    for col in ("sample_id", "L1", "L3", "Dz", "Dd", "n", "L2", "f1", "f2", "max_rms", "rms_T20_f2",
+                "rms_T120_f2", "feasible", "status"):
+        assert col in resp.columns
+    ok = resp["status"] == "ok"
+    # f1 recomputed from the per-condition values (population deviation, lambda 3)
+    r = resp.loc[ok, ["rms_T20_f2", "rms_T120_f2"]].to_numpy()
+    assert resp.loc[ok, "f1"].to_numpy() == pytest.approx(r.mean(axis=1) + 3 * r.std(axis=1), rel=1e-12)
+    assert (resp["n"].isin([2, 3, 4, 5])).all()
+    counts = resp["n"].value_counts()
+    assert counts.max() - counts.min() <= 1  # every integer level covered evenly
+    manifest = (path / "manifest.json").read_text()
+    assert "responses.parquet" in manifest and "numpy" in manifest
+
+
+def test_same_config_gives_identical_samples_and_responses(reference_run, tmp_path):
+    cfg = _cfg(tmp_path, "simulate.batch_size=3", "simulate.n_jobs=1")
+    run_stage("sample", cfg, log=lambda s: None)
+    run_stage("simulate", cfg, log=lambda s: None)
+    _, ref = reference_run
+    for name in ("samples.parquet", "responses.parquet"):
+        pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "smoke" / name), pd.read_parquet(ref / name))
+
+
+def test_resume_after_kill_gives_the_uninterrupted_result(reference_run, tmp_path):
+    over = [f"run.data_dir={tmp_path}", "simulate.batch_size=5", "simulate.n_jobs=1"]
+    sets = [a for o in over for a in ("--set", o)]
+    assert _isu("sample", "--config", SMOKE, *sets).communicate(timeout=120) is not None
+    proc = _isu("simulate", "--config", SMOKE, *sets, start_new_session=True)
+    batch_root = tmp_path / "smoke" / "simulate_batches"
+    deadline = time.time() + 120
+    killed = False
+    while time.time() < deadline and proc.poll() is None:
+        done = list(batch_root.glob("*/resp_*.parquet")) if batch_root.exists() else []
+        if len(done) >= 2:
+            os.killpg(proc.pid, signal.SIGKILL)
+            killed = True
+            break
+        time.sleep(0.02)
+    proc.communicate(timeout=60)
+    assert killed, "simulate finished before it could be interrupted"
+    assert not (tmp_path / "smoke" / "responses.parquet").exists()
+    n_done = len(list(batch_root.glob("*/resp_*.parquet")))
+    assert 2 <= n_done < 8
+    p = _isu("simulate", "--config", SMOKE, *sets)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    _, ref = reference_run
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "smoke" / "responses.parquet"),
+                                  pd.read_parquet(ref / "responses.parquet"))
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "smoke" / "simulations.parquet"),
+                                  pd.read_parquet(ref / "simulations.parquet"))
+
+
+@pytest.mark.parametrize("yaml_text, words", [
+    ("sample:\n  n_samples: 0\n", ["sample.n_samples=0"]),
+    ("sample:\n  bogus: 1\n", ["unknown key 'sample.bogus'"]),
+    ("design_space:\n  Dz: [0.006, 0.002]\n", ["Dz", "below"]),
+    ("sample:\n  n_samples: ten\n", ["sample.n_samples='ten'"]),
+    ("fit:\n  candidates: [gp]\n", ["fit.candidates.0='gp'", "kriging"]),
+])
+def test_bad_config_exits_2_with_one_line(tmp_path, yaml_text, words):
+    f = tmp_path / "bad.yaml"
+    f.write_text(yaml_text)
+    p = _isu("sample", "--config", str(f))
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 2 and "Traceback" not in err
+    line = err.strip().splitlines()
+    assert len(line) == 1
+    for w in words:
+        assert w in line[0]
+
+
+def test_damaged_or_stale_artifact_names_the_stage_to_rerun(reference_run, tmp_path):
+    import shutil
+
+    cfg0, ref = reference_run
+    shutil.copytree(ref, tmp_path / "smoke")
+    cfg = _cfg(tmp_path)
+    # stale: the sample seed changed since the samples were drawn
+    p = _isu("simulate", "--config", SMOKE, "--set", f"run.data_dir={tmp_path}", "--set", "sample.seed=99")
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 1 and "different config" in err and "make sample" in err
+    # truncated responses.parquet
+    path = tmp_path / "smoke" / "responses.parquet"
+    path.write_bytes(path.read_bytes()[:200])
+    p = _isu("fit", "--config", SMOKE, "--set", f"run.data_dir={tmp_path}")
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 1 and "Traceback" not in err
+    assert "corrupted or truncated" in err and "make simulate" in err
+    # missing input
+    (tmp_path / "smoke" / "samples.parquet").unlink()
+    p = _isu("simulate", "--config", SMOKE, "--set", f"run.data_dir={tmp_path}")
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 1 and "missing" in err and "sample" in err
+
+
+def test_dask_backend_gives_the_local_result(reference_run, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    try:
+        cfg = _cfg(tmp_path, "simulate.backend=dask", f"simulate.scheduler_address={cluster.scheduler_address}")
+        run_stage("sample", cfg, log=lambda s: None)
+        run_stage("simulate", cfg, log=lambda s: None)
+    finally:
+        cluster.close()
+    _, ref = reference_run
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "smoke" / "responses.parquet"),
+                                  pd.read_parquet(ref / "responses.parquet"))
