@@ -47,7 +47,7 @@ from .parameters import EOS_CHOICES, ISUParameters
 # Columns of the per-simulation parameter matrix of the compiled kernel.
 (C_L1, C_L2, C_L3, C_H, C_BETA2, C_THST, C_XST, C_R1S, C_AO, C_VST, C_NMOL, C_T,
  C_P0, C_V0, C_EOS, C_GAMMA, C_A0, C_B0, C_A, C_B, C_C, C_R, C_TAB, C_TLNV0, C_TDLNV,
- C_CCOMP, C_CREB, C_MU, C_MS, C_G, C_KSTOP, C_LJA, C_LRE, C_AMP, C_OMEGA, N_COLS) = range(36)
+ C_CCOMP, C_CREB, C_MU, C_MS, C_G, C_KSTOP, C_LJA, C_LRE, C_AMP, C_OMEGA, C_SPHI, C_CPHI, N_COLS) = range(38)
 
 # Per-period statistics written by the kernel.
 (S_MEANSQ, S_PEAKACC, S_SIDE, S_WMIN, S_WMAX, S_PEN, S_STOPF, N_STATS) = range(8)
@@ -83,14 +83,22 @@ def _forces(t, xs, vs, p, tab_lnp):
     s = (w + p[C_XST]) / L1
     if abs(s) >= 1.0 - _kin.REACH_MARGIN:
         return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ARM_VERTICAL
-    theta2 = _kin.crank_angle(w, L1, p[C_XST], p[C_BETA2], p[C_THST])
-    e = _kin.rod_offset(theta2, L2, p[C_H])
-    if e * e >= p[C_L3] * p[C_L3]:
+    # Eqs. 4-5, 14, 17 and the motion ratio without inverse trigonometry:
+    # theta2 = phi - theta_w with phi = beta2 - theta_ST, so sin/cos(theta2)
+    # follow from sin(theta_w) = s and cos(theta_w) = sqrt(1 - s^2); the rod
+    # gives L3 sin(theta3) = e and L3 cos(theta3) = root. The array versions in
+    # kinematics.py are the reference (tests/unit/test_ride.py compares them).
+    cw = np.sqrt(1.0 - s * s)
+    sin2 = p[C_SPHI] * cw - p[C_CPHI] * s
+    cos2 = p[C_CPHI] * cw + p[C_SPHI] * s
+    e = p[C_H] - L2 * sin2  # L3 sin(theta3), Eq. 13 j-component
+    rad = p[C_L3] * p[C_L3] - e * e
+    if rad <= 0.0:
         return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ROD_OPEN
-    theta_w = np.arcsin(s)
-    r1 = _kin.piston_position(theta2, L2, p[C_L3], p[C_H])
-    theta3 = _kin.rod_angle(theta2, L2, p[C_L3], p[C_H])
-    G = _kin.motion_ratio(theta2, theta3, theta_w, L1, L2)
+    root = np.sqrt(rad)  # L3 cos(theta3)
+    r1 = L2 * cos2 + root  # Eq. 14
+    tan3 = e / root
+    G = L2 * (sin2 * root - cos2 * e) / (root * L1 * cw)  # L2 sin(theta2 - theta3) / (cos theta3 L1 cos theta_w)
     dY = r1 - p[C_R1S]  # Eq. 18
     V = p[C_VST] - p[C_AO] * dY  # Eq. 23 with dZ = (A_o / A_g) dY
     if V <= 0.0:
@@ -116,8 +124,8 @@ def _forces(t, xs, vs, p, tab_lnp):
     c = p[C_CCOMP] if yd > 0.0 else p[C_CREB]
     F_c = c * yd * abs(yd)  # Eq. 31
     F_P = F_k + F_c
-    F_cs = _link.side_force(F_P, theta3, p[C_MU])  # Eqs. 19-20
-    F_w = _link.wheel_force(F_P, G, theta3, p[C_MU])  # Eqs. 30, 33
+    F_cs = F_P * tan3 / (1.0 + p[C_MU] * tan3)  # Eqs. 19-20 (linkage.side_force)
+    F_w = F_P * G / (1.0 + p[C_MU] * tan3)  # Eqs. 30, 33 (linkage.wheel_force)
     F_stop = p[C_KSTOP] * (max(w - p[C_LJA], 0.0) + min(w - p[C_LRE], 0.0))
     acc = (F_w + F_stop) / p[C_MS] - p[C_G]  # Eq. 35
     return acc, F_cs, w, F_k, F_c, G, F_stop, OK
@@ -461,6 +469,8 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
     P[:, C_H] = np.nan_to_num(geom.h)
     P[:, C_BETA2] = np.nan_to_num(geom.beta2)
     P[:, C_THST] = np.nan_to_num(geom.theta_ST)
+    P[:, C_SPHI] = np.sin(P[:, C_BETA2] - P[:, C_THST])  # phi = beta2 - theta_ST, Eqs. 4-5
+    P[:, C_CPHI] = np.cos(P[:, C_BETA2] - P[:, C_THST])
     P[:, C_XST] = params.x_static
     P[:, C_R1S] = np.nan_to_num(geom.r1_static)
     P[:, C_AO] = params.A_o
