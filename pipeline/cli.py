@@ -40,12 +40,7 @@ def parse_design(text: str) -> dict:
         key, value = (s.strip() for s in item.split("=", 1))
         if key not in DESIGN_VARIABLES:
             raise UsageError(f"--design: unknown key {key!r}; allowed: {', '.join(DESIGN_VARIABLES)}")
-        try:
-            num = float(value)
-        except ValueError:
-            raise UsageError(f"--design: {key}={value!r} is not a number") from None
-        if not math.isfinite(num):
-            raise UsageError(f"--design: {key}={value!r}: must be finite")
+        num = _number(f"--design: {key}={value!r}", value)
         if key == "n":
             if num != int(num) or num < 1:
                 raise UsageError(f"--design: n={value!r}: must be a positive integer (number of orifices)")
@@ -59,15 +54,21 @@ def parse_design(text: str) -> dict:
     return out
 
 
+def _number(label, text):
+    """A finite float, or a UsageError that starts with ``label``."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise UsageError(f"{label} is not a number") from None
+    if not math.isfinite(v):
+        raise UsageError(f"{label}: must be finite")
+    return v
+
+
 def parse_list(name, text, positive=False, above=None):
     values = []
     for item in filter(None, (s.strip() for s in str(text).split(","))):
-        try:
-            v = float(item)
-        except ValueError:
-            raise UsageError(f"--{name}: {item!r} is not a number") from None
-        if not math.isfinite(v):
-            raise UsageError(f"--{name}: {item!r}: must be finite")
+        v = _number(f"--{name}: {item!r}", item)
         if positive and not v > 0:
             raise UsageError(f"--{name}: {item!r}: must be > 0")
         if above is not None and not v > above:

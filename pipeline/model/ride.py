@@ -635,9 +635,23 @@ def _minimal_period(states, p, k, tol):
     return k
 
 
+def _advance_rows(integrator, Y, P, status, rows, nper, nsteps, tables):
+    """Advance the simulations ``rows`` by ``nper`` periods, updating Y and status in place.
+
+    Returns the per-period statistics, end-of-period states and status of those rows.
+    """
+    stats = np.zeros((rows.size, int(nper.max()), N_STATS))
+    Yend = np.zeros((rows.size, int(nper.max()), 2))
+    st = status[rows].copy()
+    Yr = Y[rows].copy()
+    integrator.advance(Yr, P[rows], nper, nsteps[rows], tables, stats, Yend, st)
+    status[rows] = st
+    Y[rows] = Yr
+    return stats, Yend, st
+
+
 def simulate_cases(cases: Cases, settings: RideSettings = RideSettings(), integrator: Integrator = ISU) -> RideResult:
     """Run every simulation of ``cases`` to its periodic steady state."""
-    advance = integrator.advance
     P = cases.P
     m = len(P)
     nsteps = settings.steps_per_period(cases.frequency)
@@ -657,13 +671,7 @@ def simulate_cases(cases: Cases, settings: RideSettings = RideSettings(), integr
         if active.size == 0:
             break
         nper = np.full(active.size, chunk, dtype=np.int64)
-        stats = np.zeros((active.size, chunk, N_STATS))
-        Yend = np.zeros((active.size, chunk, 2))
-        st = status[active].copy()
-        Ya = Y[active].copy()
-        advance(Ya, P[active], nper, nsteps[active], cases.tables, stats, Yend, st)
-        status[active] = st
-        Y[active] = Ya
+        stats, Yend, st = _advance_rows(integrator, Y, P, status, active, nper, nsteps, cases.tables)
         alive = active[st == OK]
         okrows = st == OK
         hist.push(alive, Yend[okrows], stats[okrows], nper[okrows])
@@ -692,7 +700,6 @@ def simulate_cases(cases: Cases, settings: RideSettings = RideSettings(), integr
                 shoot_next[rej] = hist.count[rej] * 2
 
     # Reporting window: whole orbits from the periodic state.
-    rms = np.full(m, np.nan)
     out = {name: np.full(m, np.nan) for name in RESULT_FIELDS}
     msg = np.array(cases.message, dtype=object)
     settle = hist.count * period
@@ -700,13 +707,7 @@ def simulate_cases(cases: Cases, settings: RideSettings = RideSettings(), integr
     periodic_state = np.where(((status == OK) & (converged_k > 0))[:, None], Y, np.nan)
     if win.size:
         nper = converged_k[win] * settings.window_orbits
-        mx = int(nper.max())
-        stats = np.zeros((win.size, mx, N_STATS))
-        Yend = np.zeros((win.size, mx, 2))
-        st = status[win].copy()
-        Yw = Y[win].copy()
-        advance(Yw, P[win], nper, nsteps[win], cases.tables, stats, Yend, st)
-        status[win] = st
+        stats, Yend, st = _advance_rows(integrator, Y, P, status, win, nper, nsteps, cases.tables)
         for r, i in enumerate(win):
             if st[r] != OK:
                 continue

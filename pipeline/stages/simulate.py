@@ -186,4 +186,5 @@ def _progress(enabled, total, initial):
         return _NoBar()
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=initial, desc="simulate (batches)", unit="batch", leave=False)
+    # disable=None: a bar on a terminal only, not in logs or CI output
+    return tqdm(total=total, initial=initial, desc="simulate (batches)", unit="batch", leave=False, disable=None)
