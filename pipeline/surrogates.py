@@ -5,10 +5,11 @@ response surface), each a small class following scikit-learn's estimator
 contract:
 
 - ``kriging``: SMT ``KRG`` (constant trend, squared-exponential kernel,
-  hyperparameters by COBYLA). Conditioning and fit failures are checked and
-  reported in ``info``; the fallback is SMT's estimated noise (``eval_noise``).
-- ``rbf``: SMT ``RBF`` (Gaussian basis), interpolating (``reg`` tiny) with a
-  fixed width ``d0`` and a linear trend.
+  hyperparameters and a noise variance by maximum likelihood with COBYLA).
+  Conditioning and fit failures are checked and reported in ``info``; the
+  fallback is a fixed nugget.
+- ``rbf``: SMT ``RBF`` (Gaussian basis, linear trend), interpolating (``reg``
+  tiny), its width ``d0`` chosen by k-fold CV on the training data.
 - ``rbf_regularized``: SMT ``RBF`` with ``d0`` and ``reg`` chosen by k-fold
   cross-validation over a small grid, on the training data given to ``fit``
   only.
@@ -19,9 +20,9 @@ Every model sees the inputs scaled to the unit cube with the design bounds
 given at construction (so ``d0`` and the Kriging length scales are in
 bound-widths) and the response standardised (zero mean, unit deviation; after
 ``log`` with ``log_response=True``); ``predict`` undoes both. The integer n is
-treated as a continuous input on its scaled range: the metamodels are only
-ever evaluated at integer n by the later stages, and a continuous fit through
-four levels is what the paper's surrogates do.
+treated as a continuous input on its scaled range (the paper does not say how
+its surrogates treat it); the later stages only evaluate the metamodels at
+integer n.
 
 Fitted models pickle with joblib (SMT's RBF rebuilds its C extension object on
 unpickling, KRG is plain numpy).
@@ -41,16 +42,17 @@ PREDICT_CHUNK = 4096  # rows per predict call (SMT's Kriging builds n x n_train 
 
 # Kriging (SMT KRG) settings and fallback chain.
 KRIGING_HYPER_OPT = "Cobyla"  # ~10x faster than SMT's default TNC at equal accuracy (STACK-NOTES)
-KRIGING_MAX_CONDITION = 1e16  # correlation matrices worse than this are refit with estimated noise
-KRIGING_MAX_TRAIN_NRMSE = 1e-2  # an interpolator missing its own training points this much has failed
+KRIGING_WARN_CONDITION = 1e12  # above this, info["ill_conditioned"] (a smooth 300-point fit reaches ~1e14)
+KRIGING_MAX_CONDITION = 1e15  # above this the Cholesky factor is numerically meaningless: next attempt
+KRIGING_MAX_TRAIN_NRMSE = 1e-2  # a (near-)interpolator missing its own training points this much has failed
+KRIGING_FALLBACK_NUGGET = 1e-6  # fixed nugget of the fallback attempt (share of the response variance)
 
 # RBF settings.
-RBF_D0 = 1.0  # Gaussian width of the interpolating RBF [bound-widths]: smooth responses (see README)
 RBF_REG_INTERPOLATING = 1e-10  # diagonal regularisation of the interpolating RBF (SMT's default)
-RBF_POLY_DEGREE = 1  # linear global trend: tames the Gaussian basis near the bounds
-RBF_D0_GRID = (0.25, 0.5, 1.0, 2.0, 4.0)  # widths tried by rbf_regularized [bound-widths]
-RBF_REG_GRID = (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1)  # regularisations tried (on the standardised response)
-RBF_CV_FOLDS = 5  # inner folds of rbf_regularized's tuning
+RBF_POLY_DEGREE = 1  # global trend of the RBF (SMT: -1 none, 0 constant, 1 linear)
+RBF_D0_GRID = (0.1, 0.15, 0.25, 0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 4.0)  # Gaussian widths tried [bound-widths]
+RBF_REG_GRID = (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 3e-2, 1e-1, 3e-1, 1.0)  # rbf_regularized (standardised response)
+RBF_CV_FOLDS = 5  # inner folds of the RBF tuning
 
 
 class SurrogateFitError(RuntimeError):
@@ -180,53 +182,68 @@ class Surrogate:
 # Kriging
 # ---------------------------------------------------------------------------
 def _kriging_attempts():
-    """Options tried in order: plain interpolating KRG, then KRG with estimated noise."""
-    return [("interpolating", {}), ("eval_noise", {"eval_noise": True})]
+    """(label, extra KRG options) tried in order until one passes :meth:`KrigingSurrogate._check`."""
+    return [("eval_noise", {"eval_noise": True}), ("nugget", {"nugget": KRIGING_FALLBACK_NUGGET})]
 
 
 class KrigingSurrogate(Surrogate):
     """Ordinary Kriging (SMT KRG), squared-exponential kernel, constant trend.
 
+    The first attempt estimates a noise variance with the hyperparameters
+    (SMT ``eval_noise``; its lower bound is ~1e-14 of the response variance,
+    so on smooth data the likelihood drives it to an interpolator). The
+    study's responses switch regime where a design starts riding a travel
+    stop, which an interpolator cannot follow: on one 304/76 split of the
+    380-point paper sample, noise estimation raised the held-out R^2 of f1
+    from 0.67 to 0.81 and of f2 from 0.84 to 0.90. If
+    that fit fails the check, a fixed nugget is tried; if every attempt fails,
+    :class:`SurrogateFitError`.
+
     ``info`` holds ``theta`` (one inverse squared length scale per scaled
-    input), ``theta_at_bound``, ``noise`` (if estimated), ``likelihood``,
-    ``condition_number`` (of the correlation matrix with nugget/noise),
-    ``fallback`` (None or the option that replaced the plain fit) and
-    ``attempts`` (each tried option and its outcome).
+    input), ``theta_at_bound``, ``noise`` (variance, as a share of the
+    response variance, if estimated), ``likelihood``, ``condition_number``
+    (of the correlation matrix incl. nugget / noise), ``ill_conditioned``,
+    ``fallback`` (None or the attempt that replaced the first), ``attempts``
+    (each tried option and its outcome) and SMT's ``warnings``.
     """
 
     name = "kriging"
 
     def _fit(self, U, z):
         attempts = []
-        for label, extra in _kriging_attempts():
+        for i, (label, extra) in enumerate(_kriging_attempts()):
+            caught = []
             try:
-                model = self._train(U, z, extra)
+                model, caught = self._train(U, z, extra)
                 problem = self._check(model, U, z)
             except (np.linalg.LinAlgError, ValueError, FloatingPointError) as e:
                 model, problem = None, f"{type(e).__name__}: {e}"
             attempts.append({"option": label, "outcome": problem or "ok"})
             if problem is None:
                 self._model = model
-                self.info = self._describe(model, label, attempts)
+                self.info = self._describe(model, None if i == 0 else label, attempts, caught)
                 return
         self.info = {"attempts": attempts}
         raise SurrogateFitError("Kriging fit failed with every fallback: "
                                 + "; ".join(f"{a['option']}: {a['outcome']}" for a in attempts)
-                                + ". Check the training data for duplicates or outliers, or use another metamodel.")
+                                + ". Check the training data for duplicate designs or outliers, "
+                                "or drop 'kriging' from fit.candidates.")
 
     def _train(self, U, z, extra):
         from smt.surrogate_models import KRG
 
-        model = KRG(print_global=False, hyper_opt=KRIGING_HYPER_OPT, poly="constant", corr="squar_exp",
-                    seed=self.seed, **extra)
-        model.set_training_values(U, z)
-        model.train()
-        return model
+        options = {"poly": "constant", "corr": "squar_exp", **extra}
+        model = KRG(print_global=False, hyper_opt=KRIGING_HYPER_OPT, seed=self.seed, **options)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")  # SMT warns e.g. on duplicate rows: reported in info
+            model.set_training_values(U, z)
+            model.train()
+        return model, sorted({f"{w.category.__name__}: {w.message}" for w in caught})
 
     @staticmethod
     def _condition(model):
         C = model.optimal_par.get("C")  # Cholesky factor of the correlation matrix
-        if C is None:
+        if C is None or not np.all(np.isfinite(C)):
             return float("nan")
         return float(np.linalg.cond(C) ** 2)
 
@@ -246,20 +263,24 @@ class KrigingSurrogate(Surrogate):
                 return f"interpolator misses its training points (normalised RMSE {nrmse:.3g})"
         return None
 
-    def _describe(self, model, label, attempts):
+    def _describe(self, model, fallback, attempts, caught):
         theta = np.asarray(model.optimal_theta, dtype=float).ravel()
         lo, hi = model.options["theta_bounds"]
+        cond = self._condition(model)
         info = {
-            "corr": "squar_exp", "poly": "constant", "hyper_opt": KRIGING_HYPER_OPT,
+            "corr": model.options["corr"], "poly": model.options["poly"], "hyper_opt": KRIGING_HYPER_OPT,
+            "eval_noise": bool(model.options["eval_noise"]), "nugget": float(model.options["nugget"]),
             "theta": [float(v) for v in theta],
             "theta_at_bound": [bool(v <= lo * 1.0001 or v >= hi * 0.9999) for v in theta],
             "likelihood": float(model.optimal_rlf_value),
-            "condition_number": self._condition(model),
-            "fallback": None if label == "interpolating" else label,
+            "condition_number": cond,
+            "ill_conditioned": bool(cond > KRIGING_WARN_CONDITION),
+            "fallback": fallback,
             "attempts": attempts,
+            "warnings": caught,
         }
         if model.options["eval_noise"]:
-            info["noise"] = float(np.ravel(model.optimal_noise)[0])  # variance, in units of var(z)
+            info["noise"] = float(np.ravel(model.optimal_noise)[0])
         return info
 
     def _predict(self, U):
@@ -271,8 +292,8 @@ class KrigingSurrogate(Surrogate):
 # ---------------------------------------------------------------------------
 def _rbf_train(U, z, d0, reg):
     """An SMT Gaussian RBF on (U, z); raises LinAlgError for a singular system."""
-    from smt.surrogate_models import RBF
     from scipy.linalg import LinAlgWarning
+    from smt.surrogate_models import RBF
 
     model = RBF(print_global=False, d0=float(d0), reg=float(reg), poly_degree=RBF_POLY_DEGREE)
     model.set_training_values(U, z)
@@ -288,37 +309,18 @@ def _rbf_train(U, z, d0, reg):
 
 
 class RBFSurrogate(Surrogate):
-    """Interpolating Gaussian RBF (SMT RBF): ``d0`` = :data:`RBF_D0`, reg tiny, linear trend."""
+    """Interpolating Gaussian RBF (SMT RBF, reg tiny, linear trend); width ``d0`` by k-fold CV.
 
-    name = "rbf"
-
-    def _fit(self, U, z):
-        self._model = self._train_checked(U, z, RBF_D0, RBF_REG_INTERPOLATING)
-        self.info = {"d0": RBF_D0, "reg": RBF_REG_INTERPOLATING, "poly_degree": RBF_POLY_DEGREE,
-                     "condition_number": float(np.linalg.cond(self._model.mtx))}
-
-    @staticmethod
-    def _train_checked(U, z, d0, reg):
-        try:
-            return _rbf_train(U, z, d0, reg)
-        except np.linalg.LinAlgError as e:
-            raise SurrogateFitError(f"RBF system singular (d0={d0}, reg={reg}): {e}; "
-                                    "duplicate designs in the training data?") from None
-
-    def _predict(self, U):
-        return self._model.predict_values(U).ravel()
-
-
-class RegularizedRBFSurrogate(RBFSurrogate):
-    """Gaussian RBF with ``d0`` and ``reg`` tuned by k-fold CV on the training data.
-
-    Grid :data:`RBF_D0_GRID` x :data:`RBF_REG_GRID`, :data:`RBF_CV_FOLDS`
-    shuffled folds (seeded), pooled out-of-fold RMSE of the standardised
-    response; the best pair is refit on all the data given to ``fit``.
-    ``info`` has the choice, its CV RMSE and whether it lies on the grid's edge.
+    The width decides everything (STACK-NOTES: test RMSE 0.52 vs 0.19 on the
+    same data), so it is chosen from :data:`RBF_D0_GRID` by
+    :data:`RBF_CV_FOLDS` shuffled folds (seeded) of the data given to ``fit``,
+    pooled out-of-fold RMSE; the best is refit on all of it. ``info`` has the
+    choice, its CV RMSE (standardised response), whether it lies on the
+    grid's edge and the condition number of the final system.
     """
 
-    name = "rbf_regularized"
+    name = "rbf"
+    reg_grid = (RBF_REG_INTERPOLATING,)
 
     def _fit(self, U, z):
         from sklearn.model_selection import KFold
@@ -327,7 +329,7 @@ class RegularizedRBFSurrogate(RBFSurrogate):
         splits = list(KFold(n_splits=folds, shuffle=True, random_state=self.seed).split(U))
         best = (np.inf, None, None)
         for d0 in RBF_D0_GRID:
-            for reg in RBF_REG_GRID:
+            for reg in self.reg_grid:
                 oof = np.empty_like(z)
                 try:
                     for tr, te in splits:
@@ -339,14 +341,32 @@ class RegularizedRBFSurrogate(RBFSurrogate):
                     best = (rmse, d0, reg)
         cv_rmse, d0, reg = best
         if d0 is None:
-            raise SurrogateFitError("rbf_regularized: every (d0, reg) of the grid gave a singular system; "
+            raise SurrogateFitError(f"{self.name}: every (d0, reg) of the grid gave a singular system; "
                                     "duplicate designs in the training data?")
-        self._model = self._train_checked(U, z, d0, reg)
-        self.info = {"d0": d0, "reg": reg, "poly_degree": RBF_POLY_DEGREE, "cv_folds": folds,
-                     "cv_rmse_standardised": cv_rmse,
-                     "on_grid_edge": bool(d0 in (RBF_D0_GRID[0], RBF_D0_GRID[-1])
-                                          or reg in (RBF_REG_GRID[0], RBF_REG_GRID[-1])),
+        try:
+            self._model = _rbf_train(U, z, d0, reg)
+        except np.linalg.LinAlgError as e:
+            raise SurrogateFitError(f"{self.name}: RBF system singular (d0={d0}, reg={reg}): {e}; "
+                                    "duplicate designs in the training data?") from None
+        edge = d0 in (RBF_D0_GRID[0], RBF_D0_GRID[-1]) or (
+            len(self.reg_grid) > 1 and reg in (self.reg_grid[0], self.reg_grid[-1]))
+        self.info = {"d0": float(d0), "reg": float(reg), "poly_degree": RBF_POLY_DEGREE, "cv_folds": folds,
+                     "cv_rmse_standardised": cv_rmse, "on_grid_edge": bool(edge),
                      "condition_number": float(np.linalg.cond(self._model.mtx))}
+
+    def _predict(self, U):
+        return self._model.predict_values(U).ravel()
+
+
+class RegularizedRBFSurrogate(RBFSurrogate):
+    """Gaussian RBF with ``d0`` and ``reg`` both tuned by k-fold CV on the training data.
+
+    Grid :data:`RBF_D0_GRID` x :data:`RBF_REG_GRID` (``reg`` on the
+    standardised response: a smoothing, not an interpolating, fit).
+    """
+
+    name = "rbf_regularized"
+    reg_grid = RBF_REG_GRID
 
 
 # ---------------------------------------------------------------------------

@@ -1,0 +1,221 @@
+"""Metamodels (pipeline.surrogates) and the fit stage (pipeline.stages.fit).
+
+The references are functions with known values: a smooth function of the five
+design variables (the surrogates must predict it on points they did not see),
+an exact quadratic (the response surface must reproduce it to rounding), and a
+synthetic responses table whose failed rows carry NaN and must be left out.
+"""
+import io
+
+import joblib
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline import surrogates
+from pipeline.config import METAMODELS, FitSection, ModelContext, parse_config
+from pipeline.model.parameters import DESIGN_VARIABLES
+from pipeline.stages import StageError
+from pipeline.stages.fit import fit
+from pipeline.surrogates import make_surrogate
+
+CTX = ModelContext(parse_config({}))
+LO, HI = CTX.lower, CTX.upper
+
+
+def designs(n, seed):
+    """Random designs in the bounds, n integer (as the sample stage makes them)."""
+    rng = np.random.default_rng(seed)
+    X = LO + rng.random((n, 5)) * (HI - LO)
+    X[:, 4] = rng.integers(int(LO[4]), int(HI[4]) + 1, n)
+    return X
+
+
+def unit(X):
+    return (X - LO) / (HI - LO)
+
+
+def smooth(X):
+    """A smooth, non-polynomial function of all five inputs, O(1) values."""
+    u = unit(X)
+    return 2.0 + np.sin(2 * u[:, 0]) + u[:, 1] ** 2 + np.exp(u[:, 2]) * u[:, 3] + 0.3 * u[:, 4] \
+        + 0.5 * np.cos(3 * u[:, 1] * u[:, 4])
+
+
+def r2(y, p):
+    return 1.0 - np.sum((y - p) ** 2) / np.sum((y - np.mean(y)) ** 2)
+
+
+X_TRAIN, X_TEST = designs(150, 1), designs(400, 2)
+
+
+@pytest.fixture(scope="module")
+def smooth_fits():
+    return {name: make_surrogate(name, LO, HI, seed=0).fit(X_TRAIN, smooth(X_TRAIN))
+            for name in ("kriging", "rbf", "rbf_regularized")}
+
+
+@pytest.mark.parametrize("name", ["kriging", "rbf", "rbf_regularized"])
+def test_recovers_a_smooth_function_on_unseen_points(smooth_fits, name):
+    m = smooth_fits[name]
+    p = m.predict(X_TEST)
+    assert p.shape == (len(X_TEST),)
+    assert r2(smooth(X_TEST), p) > 0.99
+    assert m.name == name and m.fit_time_s > 0 and isinstance(m.info, dict)
+
+
+def test_kriging_reports_its_hyperparameters_and_conditioning(smooth_fits):
+    info = smooth_fits["kriging"].info
+    assert len(info["theta"]) == 5 and all(t > 0 for t in info["theta"])
+    assert np.isfinite(info["condition_number"]) and info["condition_number"] >= 1
+    assert info["fallback"] is None and info["attempts"][0]["outcome"] == "ok"
+
+
+def test_quadratic_is_exact_on_a_quadratic():
+    rng = np.random.default_rng(3)
+    Q = rng.standard_normal((5, 5))
+    b = rng.standard_normal(5)
+
+    def quad(X):  # in natural units: the surrogate's own scaling must not matter
+        return 7.0 + X @ b + np.einsum("ij,jk,ik->i", X, Q, X)
+
+    m = make_surrogate("quadratic", LO, HI).fit(X_TRAIN[:40], quad(X_TRAIN[:40]))
+    np.testing.assert_allclose(m.predict(X_TEST), quad(X_TEST), rtol=1e-9, atol=1e-9)
+
+
+def test_log_response_predicts_in_natural_units():
+    y = np.exp(3.0 * unit(X_TRAIN)[:, 2] + unit(X_TRAIN)[:, 0])  # exactly linear in log
+    m = make_surrogate("quadratic", LO, HI, log_response=True).fit(X_TRAIN, y)
+    u = unit(X_TEST)
+    np.testing.assert_allclose(m.predict(X_TEST), np.exp(3.0 * u[:, 2] + u[:, 0]), rtol=1e-9)
+    with pytest.raises(ValueError, match="y > 0"):
+        make_surrogate("rbf", LO, HI, log_response=True).fit(X_TRAIN, y - 2.0)
+
+
+@pytest.mark.parametrize("name", METAMODELS)
+def test_joblib_round_trip_predicts_identically(smooth_fits, name):
+    m = smooth_fits.get(name) or make_surrogate(name, LO, HI).fit(X_TRAIN, smooth(X_TRAIN))
+    buf = io.BytesIO()
+    joblib.dump(m, buf)
+    buf.seek(0)
+    back = joblib.load(buf)
+    np.testing.assert_array_equal(back.predict(X_TEST), m.predict(X_TEST))
+    assert back.info == m.info and back.name == name
+
+
+def test_unknown_name_lists_the_allowed_ones():
+    with pytest.raises(ValueError, match="unknown metamodel 'krigin'") as e:
+        make_surrogate("krigin", LO, HI)
+    for name in METAMODELS:
+        assert name in str(e.value)
+
+
+def test_kriging_falls_back_and_says_so(monkeypatch):
+    """Duplicate designs with different responses: no interpolator exists, the fallback must take over."""
+    monkeypatch.setattr(surrogates, "_kriging_attempts",
+                        lambda: [("interpolating", {}), ("eval_noise", {"eval_noise": True})])
+    X = np.vstack([X_TRAIN[:30], X_TRAIN[:30]])
+    y = np.r_[smooth(X_TRAIN[:30]), smooth(X_TRAIN[:30]) + 0.1]
+    m = make_surrogate("kriging", LO, HI).fit(X, y)
+    assert m.info["fallback"] == "eval_noise"
+    assert m.info["attempts"][0]["outcome"] != "ok"
+    assert any("same value" in w for w in m.info["warnings"])  # SMT's duplicate-row warning, reported
+    assert np.all(np.isfinite(m.predict(X_TEST)))
+
+
+# ---------------------------------------------------------------------------
+# the fit stage
+# ---------------------------------------------------------------------------
+def synthetic_responses(n=80, n_failed=12, seed=5):
+    """A responses table of known functions; some designs failed (NaN responses)."""
+    X = designs(n, seed)
+    u = unit(X)
+    df = pd.DataFrame(X, columns=list(DESIGN_VARIABLES))
+    df["n"] = df["n"].astype(np.int64)
+    df.insert(0, "sample_id", np.arange(100, 100 + n, dtype=np.int64))
+    df["L2"] = 0.15
+    df["status"] = "ok"
+    df["message"] = ""
+    df["f1"] = 3.0 + u[:, 0] + 2.0 * u[:, 2] ** 2 - u[:, 1] * u[:, 4]  # a quadratic
+    df["f2"] = 5000.0 + 1000.0 * smooth(X)
+    df["max_rms"] = 2.0 + u[:, 3]
+    df["feasible"] = True
+    df["n_failed"] = 0
+    failed = np.random.default_rng(seed).choice(n, n_failed, replace=False)
+    df.loc[failed, "status"] = "failed"
+    df.loc[failed, ["f1", "f2", "max_rms"]] = np.nan
+    df.loc[failed, "n_failed"] = 9
+    return df, set(df["sample_id"].to_numpy()[failed])
+
+
+def section(**kw):
+    base = dict(candidates=["quadratic", "rbf"], responses=["f1", "f2"], test_fraction=0.25, cv_folds=4, seed=3)
+    return FitSection(**{**base, **kw})
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    df, failed = synthetic_responses()
+    return df, failed, fit(df, section(), CTX)
+
+
+def test_fit_excludes_failed_designs_and_validates_on_held_out_ones(fitted):
+    df, failed, out = fitted
+    usable = len(df) - len(failed)
+    n_test = int(np.ceil(0.25 * usable))
+    test = out.validation[out.validation["split"] == "test"]
+    assert (test["n_eval"] == n_test).all() and (test["n_train"] == usable - n_test).all()
+    cv = out.validation[out.validation["split"] == "cv"]
+    assert (cv["n_eval"] == usable - n_test).all()  # pooled out-of-fold predictions of the training split
+    assert (cv["n_train"] < usable - n_test).all()
+    p = out.predictions
+    assert not set(p["sample_id"]) & failed
+    for (resp, model), g in p.groupby(["response", "model"]):
+        test_ids = set(g.loc[g["split"] == "test", "sample_id"])
+        train_ids = set(g.loc[g["split"] == "train", "sample_id"])
+        assert len(test_ids) == n_test
+        assert not test_ids & train_ids
+    # the test scores are those of the test-split predictions, recomputed here
+    for (resp, model), g in p[p["split"] == "test"].groupby(["response", "model"]):
+        row = test[(test["response"] == resp) & (test["model"] == model)].iloc[0]
+        assert row["r2"] == pytest.approx(r2(g["actual"].to_numpy(), g["predicted"].to_numpy()), rel=1e-9)
+        assert row["rmse"] == pytest.approx(np.sqrt(np.mean((g["actual"] - g["predicted"]) ** 2)), rel=1e-9)
+
+
+def test_fit_selects_the_model_that_fits(fitted):
+    df, failed, out = fitted
+    assert out.selection["f1"]["model"] == "quadratic"  # f1 is exactly quadratic
+    assert out.selection["f1"]["r2_test"] > 0.999999
+    # f2 is not a quadratic: whatever wins, it beats the other on the test split
+    test = out.validation[out.validation["split"] == "test"].set_index(["response", "model"])
+    other = {"quadratic": "rbf", "rbf": "quadratic"}[out.selection["f2"]["model"]]
+    assert test.loc[("f2", out.selection["f2"]["model"]), "r2"] >= test.loc[("f2", other), "r2"]
+    sel = out.validation[out.validation["selected"]]
+    assert sorted(set(zip(sel["response"], sel["model"]))) == sorted((r, s["model"]) for r, s in out.selection.items())
+    for s in out.selection.values():
+        assert all(isinstance(s[k], float) for k in ("r2_test", "rmse_test", "r2_cv", "rmse_cv"))
+
+
+def test_fit_refits_the_selected_model_on_all_usable_designs(fitted):
+    df, failed, out = fitted
+    ok = df[df["status"] == "ok"]
+    m = out.models["f1"]
+    assert m.name == "quadratic" and m.n_train == len(ok)
+    X = ok[list(DESIGN_VARIABLES)].to_numpy(float)
+    np.testing.assert_allclose(m.predict(X), ok["f1"], rtol=1e-9)
+
+
+def test_fit_by_rmse_and_reproducible():
+    df, _ = synthetic_responses(seed=8)
+    a = fit(df, section(criterion="rmse", responses=["max_rms"]), CTX)
+    b = fit(df, section(criterion="rmse", responses=["max_rms"]), CTX)
+    pd.testing.assert_frame_equal(a.validation.drop(columns=["fit_time_s", "info"]),
+                                  b.validation.drop(columns=["fit_time_s", "info"]))
+    test = a.validation[a.validation["split"] == "test"]
+    assert a.selection["max_rms"]["model"] == test.loc[test["rmse"].idxmin(), "model"]
+
+
+def test_fit_refuses_too_few_usable_designs():
+    df, _ = synthetic_responses(n=14, n_failed=6)
+    with pytest.raises(StageError, match="only 8 usable designs"):
+        fit(df, section(), CTX)
