@@ -70,7 +70,7 @@ SLSQP_MARGIN = 1e-9
 IMPROVEMENT_TOL = 1e-12
 #: Iteration limits of the polish.
 SLSQP_MAXITER = 200
-NELDER_MEAD_MAXITER = 2000
+NELDER_MEAD_MAXITER = 800  # scipy's default for four variables (200 per variable)
 
 PARETO_COLUMNS = [*DESIGN_VARIABLES, "L2", "f1_pred", "f2_pred", "max_rms_pred", "feasible_pred",
                   "constraint_violation"]
