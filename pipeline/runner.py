@@ -99,9 +99,9 @@ def run_report(cfg, folder, ctx):
     manifest = folder.manifest()
     out = report(inputs, manifest, cfg, ctx)
     rdir = folder.subdir("report")
-    for name, fig in out.figures.items():
+    for name, png in out.figures.items():
         with atomic_path(rdir / name) as tmp:
-            fig.savefig(tmp, dpi=cfg.report.figure_dpi, format="png", bbox_inches="tight")
+            tmp.write_bytes(png)
     for name, text in out.documents.items():
         with atomic_path(rdir / name) as tmp:
             tmp.write_text(text, encoding="utf-8")

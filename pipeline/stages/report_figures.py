@@ -116,6 +116,12 @@ def fig08_wheel_force(runs, params):
         c = runs["curves"][T]
         ax.plot(c["w"], c["wheel_force"] * KN, color=TEMP_COLORS[T], lw=1.8, label=f"T = {_temp_label(T)}")
     ax.axhline(params.N * KN, color="0.3", lw=0.8, ls="--", label=f"static load N = {params.N * KN:.1f} kN")
+    hot, cold = runs["curves"][FIG_TEMPERATURES_C[1]], runs["curves"][FIG_TEMPERATURES_C[0]]
+    j = np.argmin(np.abs(cold["w"] - params.L_JA))
+    ax.annotate(f"at full jounce {_temp_label(FIG_TEMPERATURES_C[1])} is "
+                f"{100 * (hot['wheel_force'][j] / cold['wheel_force'][j] - 1):+.1f} % vs "
+                f"{_temp_label(FIG_TEMPERATURES_C[0])} (paper: steeper at 120 °C)\ncharge rule: '{params.charge}'",
+                (0.03, 0.55), xycoords="axes fraction", fontsize=9)
     _travel_limits(ax, params)
     ax.set_xlabel("wheel travel w from static [m] (jounce +)")
     ax.set_ylabel("static wheel spring force $F_{wk}$ [kN]")
@@ -235,13 +241,22 @@ def fig13_sobol(sobol):
         ax = axes[0, col]
         ours = d["share_percent"].to_numpy(float)
         paper = np.array([PAPER_SHARES[resp][v] for v in variables])
-        b1 = ax.bar(x - 0.2, ours, 0.4, color="tab:blue", label="ours")
+        # Interval of the share: the total index's CI over the same sum of point estimates (the
+        # sum's own uncertainty is left out).
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = ours / d["total"].to_numpy(float)
+        s_err = np.nan_to_num(np.vstack([np.clip(d["total"] - d["total_low"], 0, None) * scale,
+                                         np.clip(d["total_high"] - d["total"], 0, None) * scale]))
+        ax.bar(x - 0.2, ours, 0.4, color="tab:blue", label="ours (error bar: CI of $S_{Ti}$, scaled)")
+        ax.errorbar(x - 0.2, ours, yerr=s_err, fmt="none", ecolor="black", capsize=3, lw=1)
         b2 = ax.bar(x + 0.2, paper, 0.4, color="0.7", label="paper (Fig. 13)")
-        ax.bar_label(b1, fmt="%.1f", fontsize=8)
+        for xi, v, top in zip(x - 0.2, ours, np.nan_to_num(ours) + s_err[1]):
+            ax.annotate(fmt_share(v), (xi, top), xytext=(0, 2), textcoords="offset points", ha="center",
+                        va="bottom", fontsize=8)
         ax.bar_label(b2, fmt="%.1f", fontsize=8)
         ax.set_ylabel("share of sensitivity [%]")
         ax.set_title(f"{resp}: shares", fontsize=10)
-        ax.set_ylim(0, max(np.nanmax(ours) if np.isfinite(ours).any() else 0, paper.max()) * 1.2)
+        ax.set_ylim(0, max(np.nanmax(np.nan_to_num(ours) + s_err[1]), paper.max()) * 1.2)
         ax.legend(fontsize=8.5)
         ax.grid(axis="y", alpha=0.3)
 
@@ -253,10 +268,10 @@ def fig13_sobol(sobol):
             err = np.vstack([np.clip(val - lo, 0, None), np.clip(hi - val, 0, None)])
             ax.bar(x + off, val, 0.4, color=color, alpha=0.8, label=label)
             ax.errorbar(x + off, val, yerr=np.nan_to_num(err), fmt="none", ecolor="black", capsize=3, lw=1)
-        for i, v in enumerate(variables):
-            if not bool(d.loc[v, "distinguishable"]):
-                ax.annotate("CI includes 0", (i, 0), xytext=(0, 3), textcoords="offset points", ha="center",
-                            fontsize=7.5, color="tab:red", rotation=90, va="bottom")
+        weak = [i for i, v in enumerate(variables) if not bool(d.loc[v, "distinguishable"])]
+        if weak:
+            ax.scatter(x[weak], np.full(len(weak), 0.0), marker="x", s=60, color="tab:red", zorder=5,
+                       label="not distinguishable from 0")
         ax.axhline(0.0, color="0.4", lw=0.6)
         ax.set_ylabel("Sobol index [-] (error bar: CI)")
         ax.set_title(f"{resp}: indices on the metamodel", fontsize=10)
@@ -267,6 +282,11 @@ def fig13_sobol(sobol):
     fig.suptitle("Fig. 13: Sobol sensitivity of f1 (acceleration robustness) and f2 (peak side force)\n"
                  "paper: L1 31.8/43.1, Dz 25.8/13.9, n 21.2/11.7, Dd 10.7/1.3, L3 10.4/30.0 %")
     return fig
+
+
+def fmt_share(v):
+    """A share in percent for a bar label."""
+    return "n/a" if not np.isfinite(v) else f"{v:.1f}"
 
 
 def selected_models(validation):
@@ -335,14 +355,15 @@ def fig15_improvement(verification):
     # The verify stage's improvement is positive for better; the paper writes a reduction as negative.
     imp = -np.array([opt["improvement_f1_percent"], opt["improvement_f2_percent"]], dtype=float)
     paper = np.array([PAPER_IMPROVEMENT["f1"], PAPER_IMPROVEMENT["f2"]])
-    ax2.plot(x, imp, "o", color="tab:red", ms=9, label="improvement, ours")
-    ax2.plot(x, paper, "D", mfc="none", mec="black", ms=9, label="improvement, paper (-53.3 / -81.4 %)")
+    ax2.plot(x - 0.06, imp, "o", color="tab:red", ms=9, label="change, ours")
+    ax2.plot(x + 0.06, paper, "D", mfc="none", mec="black", ms=9, label="change, paper (-53.3 / -81.4 %)")
     for xi, v in zip(x, imp):
         if np.isfinite(v):
-            ax2.annotate(f"{v:+.1f} %", (xi, v), xytext=(10, 0), textcoords="offset points", va="center",
-                         color="tab:red", fontsize=10, fontweight="bold")
+            ax2.annotate(f"{v:+.1f} %", (xi - 0.06, v), xytext=(-9, 0), textcoords="offset points", va="center",
+                         ha="right", color="tab:red", fontsize=10, fontweight="bold")
     for xi, v in zip(x, paper):
-        ax2.annotate(f"{v:+.1f} %", (xi, v), xytext=(10, 0), textcoords="offset points", va="center", fontsize=9)
+        ax2.annotate(f"{v:+.1f} % (paper)", (xi + 0.06, v), xytext=(9, 0), textcoords="offset points",
+                     va="center", fontsize=9)
     ax2.axhline(0.0, color="tab:red", lw=0.6, ls=":")
     vals = np.concatenate([imp[np.isfinite(imp)], paper, [0.0]])
     span = vals.max() - vals.min() or 1.0
@@ -395,7 +416,7 @@ def pareto_front(pareto, verification, optimum):
     return fig
 
 
-def pareto_designs(pareto, optimum, lower, upper):
+def pareto_designs(pareto, optimum, lower, upper, L2_limits):
     """The design variables (and the derived L2) along the Pareto front, against f1_pred."""
     names = [*DESIGN_VARIABLES, "L2"]
     fig = Figure(figsize=(11, 6), layout="constrained")
@@ -413,10 +434,15 @@ def pareto_designs(pareto, optimum, lower, upper):
                 ax.axhline(b * s, color="0.5", lw=0.8, ls=":")
             pad = 0.05 * (upper[j] - lower[j]) * s
             ax.set_ylim(lower[j] * s - pad, upper[j] * s + pad)
+        else:  # the crank length's installation limits (a constraint, not a bound)
+            for b in L2_limits:
+                ax.axhline(b, color="tab:red", lw=0.8, ls=":")
+        if name == "n":
+            ax.yaxis.get_major_locator().set_params(integer=True)
         ax.set_ylabel(VARIABLE_LABELS[name])
         ax.grid(alpha=0.3)
     for ax in axes[3:]:
         ax.set_xlabel(r"predicted $f_1$ [m/s$^2$]")
     axes[0].legend(fontsize=8)
-    fig.suptitle("Design variables along the Pareto front (dotted: bounds of the design space)")
+    fig.suptitle("Design variables along the Pareto front (dotted: bounds of the design space; red: L2 limits)")
     return fig
