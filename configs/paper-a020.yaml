@@ -73,7 +73,7 @@ simulate:
   progress: true
 
 fit:
-  candidates: [kriging, rbf, rbf_regularized, quadratic]
+  candidates: [kriging, kriging_regimes, rbf, rbf_regularized, quadratic]  # kriging_regimes: one per stop-contact regime
   responses: [f1, f2, max_rms]
   test_fraction: 0.2
   cv_folds: 5

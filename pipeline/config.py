@@ -209,7 +209,7 @@ class SimulateSection(_Section):
         return self
 
 
-METAMODELS = ("kriging", "rbf", "rbf_regularized", "quadratic")
+METAMODELS = ("kriging", "kriging_regimes", "rbf", "rbf_regularized", "quadratic")
 
 
 class FitSection(_Section):

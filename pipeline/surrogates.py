@@ -138,9 +138,16 @@ class Surrogate:
         return y
 
     # -- estimator interface ------------------------------------------------
-    def fit(self, X, y):
-        """Fit on designs ``X`` (n, d) in natural units and responses ``y`` (n,)."""
+    def fit(self, X, y, regime=None):
+        """Fit on designs ``X`` (n, d) in natural units and responses ``y`` (n,).
+
+        ``regime`` (n,) of bool, optional: which designs ride a travel stop;
+        only :class:`RegimeKrigingSurrogate` uses it, the others ignore it.
+        """
         U = self._scale(X)
+        self._regime = None if regime is None else np.asarray(regime, dtype=bool).ravel()
+        if self._regime is not None and len(self._regime) != len(U):
+            raise ValueError(f"X has {len(U)} rows but regime has {len(self._regime)}")
         t = self._forward(y)
         if len(t) != len(U):
             raise ValueError(f"X has {len(U)} rows but y has {len(t)}")
@@ -393,8 +400,66 @@ class QuadraticSurrogate(Surrogate):
         return self._model.predict(U)
 
 
+# ---------------------------------------------------------------------------
+# Kriging per regime
+# ---------------------------------------------------------------------------
+REGIME_MIN_DESIGNS = 10  # fewest designs of a regime for a Kriging of its own
+REGIME_CLASSIFIER_C = 100.0  # inverse regularisation of the logistic regime classifier
+
+
+class RegimeKrigingSurrogate(Surrogate):
+    """A Kriging per regime, and a classifier that says which regime a design is in.
+
+    The study's responses jump where a design starts to ride a travel stop
+    in some condition (at 0.05 m: at 1 Hz, settling on an orbit with RMS ~10
+    instead of ~1). One smooth metamodel treats the jump as noise; here a
+    logistic regression on the quadratic features of the scaled design
+    (scikit-learn) learns the regime from the training designs' ``regime``
+    labels (given to ``fit``), and each regime gets its own Kriging
+    (:class:`KrigingSurrogate`). ``predict`` uses the Kriging of the regime
+    the classifier predicts (a hard switch, as the model has).
+
+    With no labels, or fewer than :data:`REGIME_MIN_DESIGNS` designs in a
+    regime, it is one Kriging on all designs (``info["regimes"] = 1``).
+    """
+
+    name = "kriging_regimes"
+
+    def _fit(self, U, z):
+        regime = self._regime
+        counts = [0, 0] if regime is None else [int((~regime).sum()), int(regime.sum())]
+        unit = (np.zeros(U.shape[1]), np.ones(U.shape[1]))
+        if regime is None or min(counts) < REGIME_MIN_DESIGNS:
+            self._classifier = None
+            self._models = [KrigingSurrogate(*unit, seed=self.seed).fit(U, z)]
+            self.info = {"regimes": 1, "designs_per_regime": counts, "kriging": self._models[0].info,
+                         "reason": "no regime labels" if regime is None else
+                         f"a regime has fewer than {REGIME_MIN_DESIGNS} designs"}
+            return
+        from sklearn.linear_model import LogisticRegression
+        from sklearn.pipeline import make_pipeline
+        from sklearn.preprocessing import PolynomialFeatures, StandardScaler
+
+        self._classifier = make_pipeline(PolynomialFeatures(degree=2), StandardScaler(),
+                                         LogisticRegression(C=REGIME_CLASSIFIER_C, max_iter=10000))
+        self._classifier.fit(U, regime)
+        self._models = [KrigingSurrogate(*unit, seed=self.seed).fit(U[regime == r], z[regime == r])
+                        for r in (False, True)]
+        self.info = {"regimes": 2, "designs_per_regime": counts,
+                     "classifier": "logistic regression, quadratic features",
+                     "classifier_train_accuracy": float(self._classifier.score(U, regime)),
+                     "kriging_free": self._models[0].info, "kriging_on_stop": self._models[1].info}
+
+    def _predict(self, U):
+        if self._classifier is None:
+            return self._models[0].predict(U)
+        on_stop = self._classifier.predict(U).astype(bool)
+        return np.where(on_stop, self._models[1].predict(U), self._models[0].predict(U))
+
+
 _CLASSES = {
     "kriging": KrigingSurrogate,
+    "kriging_regimes": RegimeKrigingSurrogate,
     "rbf": RBFSurrogate,
     "rbf_regularized": RegularizedRBFSurrogate,
     "quadratic": QuadraticSurrogate,

@@ -18,6 +18,9 @@ folds serve every response and candidate.
 
 Usable designs are those with status "ok" and finite values of every response
 fitted; failed designs are left out (the simulate stage caps their share).
+The ``stop_contact`` column of the responses (the design rides a travel stop in
+some condition) is passed to the candidates as the regime label; only
+``kriging_regimes`` uses it.
 """
 from __future__ import annotations
 
@@ -124,18 +127,19 @@ class _Candidate:
         return make_surrogate(self.name, self.ctx.lower, self.ctx.upper, seed=self.section.seed,
                               log_response=self.section.log_responses)
 
-    def evaluate(self, X, y, train, test, folds):
+    def evaluate(self, X, y, train, test, folds, regime=None):
         self.error = None
         self.model = None
+        sub = (lambda idx: None) if regime is None else (lambda idx: regime[idx])
         try:
-            self.model = self.new().fit(X[train], y[train])
+            self.model = self.new().fit(X[train], y[train], regime=sub(train))
             self.test_pred = self.model.predict(X[test])
             self.train_pred = self.model.predict(X[train])
             self.r2_test, self.rmse_test = _scores(y[test], self.test_pred)
             oof = np.empty(len(y))
             times, fallbacks = [], []
             for tr, te in folds:
-                m = self.new().fit(X[tr], y[tr])
+                m = self.new().fit(X[tr], y[tr], regime=sub(tr))
                 oof[te] = m.predict(X[te])
                 times.append(m.fit_time_s)
                 fallbacks.append(m.info.get("fallback"))
@@ -209,11 +213,13 @@ def fit(responses: pd.DataFrame, section, ctx) -> FitOutput:
     n_cv_train = int(round(np.mean([len(tr) for tr, _ in folds])))
     X = data[list(DESIGN_VARIABLES)].to_numpy(float)
     ids = data["sample_id"].to_numpy(np.int64)
+    regime = data["stop_contact"].to_numpy(bool) if "stop_contact" in data.columns else None
 
     validation, predictions, models, selection = [], [], {}, {}
     for response in names:
         y = data[response].to_numpy(float)
-        cands = [_Candidate(name, section, ctx).evaluate(X, y, train, test, folds) for name in section.candidates]
+        cands = [_Candidate(name, section, ctx).evaluate(X, y, train, test, folds, regime)
+                 for name in section.candidates]
         best = _select(cands, section.criterion)
         if best is None:
             errors = "; ".join(f"{c.name}: {c.error or 'non-finite predictions'}" for c in cands)
@@ -225,7 +231,7 @@ def fit(responses: pd.DataFrame, section, ctx) -> FitOutput:
         predictions.append(pd.DataFrame({"response": response, "model": best.name, "sample_id": ids[train],
                                          "split": "train", "actual": y[train], "predicted": best.train_pred}))
         try:
-            models[response] = best.new().fit(X, y)
+            models[response] = best.new().fit(X, y, regime=regime)
         except SurrogateFitError as e:
             raise StageError(f"fit: refitting the selected {best.name} on all {n} designs of {response} failed: {e}"
                              ) from None

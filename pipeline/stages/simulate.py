@@ -30,7 +30,8 @@ def study_frames(result, ctx, sample_ids):
         One row per design x condition (:data:`SIM_COLUMNS`).
     responses : DataFrame
         One row per design: design, L2, status, message, f1, f2, max_rms, the
-        per-condition RMS (``rms_T20_f1`` ...), feasible, n_failed.
+        per-condition RMS (``rms_T20_f1`` ...), feasible, stop_contact (rides a
+        travel stop in some condition), n_failed.
     """
     n, nc = len(result.designs), len(result.conditions)
     r = result.rides
@@ -59,6 +60,8 @@ def study_frames(result, ctx, sample_ids):
     for j, label in enumerate(ctx.condition_labels()):
         resp[label] = result.rms[:, j]
     resp["feasible"] = result.feasible.astype(bool)
+    # The regime a metamodel may need: the design rides a travel stop in some condition.
+    resp["stop_contact"] = (np.nan_to_num(r.stop_penetration.reshape(n, nc)) > 0).any(axis=1)
     resp["n_failed"] = (r.status.reshape(n, nc) != "ok").sum(axis=1).astype(np.int64)
     return sims, resp
 

@@ -219,3 +219,50 @@ def test_fit_refuses_too_few_usable_designs():
     df, _ = synthetic_responses(n=14, n_failed=6)
     with pytest.raises(StageError, match="only 8 usable designs"):
         fit(df, section(), CTX)
+
+
+# -- a Kriging per stop-contact regime ---------------------------------------
+
+def two_regimes(X):
+    """A smooth response plus a jump of 8 where a quadratic boundary in (Dz, n) is crossed."""
+    u = unit(X)
+    on = (u[:, 2] - 0.5) ** 2 + 0.6 * u[:, 4] < 0.45
+    return smooth(X) + 8.0 * on, on
+
+
+def test_regime_kriging_follows_a_jump_that_one_kriging_smears():
+    y, on = two_regimes(X_TRAIN_BIG)
+    yt, on_t = two_regimes(X_TEST)
+    one = make_surrogate("kriging", LO, HI, seed=0).fit(X_TRAIN_BIG, y)
+    two = make_surrogate("kriging_regimes", LO, HI, seed=0).fit(X_TRAIN_BIG, y, regime=on)
+    assert two.info["regimes"] == 2 and two.info["designs_per_regime"] == [int((~on).sum()), int(on.sum())]
+    assert r2(yt, two.predict(X_TEST)) > 0.97
+    # away from the boundary the classifier is right and each Kriging sees a smooth function,
+    # while one Kriging carries the jump's ripples into both sides
+    u = unit(X_TEST)
+    far = np.abs((u[:, 2] - 0.5) ** 2 + 0.6 * u[:, 4] - 0.45) > 0.1
+    rmse = lambda m: np.sqrt(np.mean((m.predict(X_TEST[far]) - yt[far]) ** 2))
+    assert rmse(two) < 0.5 * rmse(one)
+    assert np.all(np.abs(two.predict(X_TEST[far]) - yt[far]) < 1.0)
+    buf = io.BytesIO()
+    joblib.dump(two, buf)
+    buf.seek(0)
+    np.testing.assert_array_equal(joblib.load(buf).predict(X_TEST), two.predict(X_TEST))
+
+
+def test_regime_kriging_without_labels_or_with_one_regime_is_one_kriging():
+    y = smooth(X_TRAIN)
+    for regime in (None, np.zeros(len(y), bool), np.arange(len(y)) < 5):
+        m = make_surrogate("kriging_regimes", LO, HI, seed=0).fit(X_TRAIN, y, regime=regime)
+        assert m.info["regimes"] == 1
+        ref = make_surrogate("kriging", LO, HI, seed=0).fit(X_TRAIN, y)
+        assert r2(smooth(X_TEST), m.predict(X_TEST)) == pytest.approx(r2(smooth(X_TEST), ref.predict(X_TEST)),
+                                                                        abs=0.01)
+
+
+def test_regime_labels_must_match_the_designs():
+    with pytest.raises(ValueError, match="regime"):
+        make_surrogate("kriging_regimes", LO, HI).fit(X_TRAIN, smooth(X_TRAIN), regime=np.zeros(3, bool))
+
+
+X_TRAIN_BIG = designs(300, 5)
