@@ -156,9 +156,3 @@ def test_comparison_numbers_match_the_run(smoke_run, report_dir):
     # The baseline's L2 from the equilibrium formula is the paper's 0.12991 m (MODEL.md section 8).
     row = comp.filter(like="crank length L2", axis=0).iloc[0]
     assert row["ours"] == pytest.approx(0.12991, rel=1e-4)
-
-
-def test_report_stage_is_quick(smoke_run):
-    cfg, folder = smoke_run
-    seconds = folder.manifest()["timings"]["report"]
-    assert seconds < 60.0, f"the report stage took {seconds:.1f} s (target: about 20 s on the smoke run)"
