@@ -1,7 +1,11 @@
 """Crank-rod-piston kinematics of the in-arm unit (paper Eqs. 1-18).
 
-Functions are pure, take and return floats or numpy arrays, and are
-``register_jitable`` so the compiled ride model calls the very same code.
+Functions are pure and take and return floats or numpy arrays (and are
+``register_jitable``, so compiled code may call them). The compiled ride kernel
+(:func:`pipeline.model.ride._forces`) evaluates the same equations in an
+algebraically equivalent form without inverse trigonometry, for speed; the
+tests hold it to these functions through the ``solve_ivp`` reference model
+(:mod:`pipeline.model.ride_scipy`), which is built from them.
 
 Conventions (MODEL.md section 2): ``w`` is the wheel travel from static [m],
 jounce positive; ``x = w + x_static`` the wheel height relative to the arm
