@@ -175,7 +175,8 @@ class RunFolder:
             raise ArtifactError(f"{path} is corrupted: rerun `make {PRODUCER.get(name, 'the producing stage')}`") from None
 
     # -- objects (metamodels) and scratch ----------------------------------
-    def write_object(self, name: str, obj, stage: str):
+    def write_object(self, name: str, obj):
+        """Pickle ``obj`` (joblib) atomically; registered with its folder (``metamodels``)."""
         import joblib
 
         path = self.path / name

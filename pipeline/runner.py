@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 
-from .artifacts import ArtifactError, BatchStore, RunFolder, atomic_path
+from .artifacts import BatchStore, RunFolder, atomic_path
 from .config import STAGES, Config, ModelContext
 
 # Outputs of each stage (used to skip stages that are up to date in `isu run`).
@@ -48,9 +48,9 @@ def run_fit(cfg, folder, ctx):
     out = fit(responses, cfg.fit, ctx)
     folder.write_table("validation.csv", out.validation, "fit")
     folder.write_table("predictions.csv", out.predictions, "fit")
-    mdir = folder.subdir("metamodels")
+    folder.subdir("metamodels")
     for response, model in out.models.items():
-        folder.write_object(f"metamodels/{response}.joblib", model, "fit")
+        folder.write_object(f"metamodels/{response}.joblib", model)
     folder.write_json("metamodels/selection.json", out.selection, "fit")
     folder.register("metamodels", "fit")
 

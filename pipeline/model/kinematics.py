@@ -149,7 +149,7 @@ class Geometry:
             theta2 = crank_angle(w, self.L1, self.x_static, self.beta2, self.theta_ST)
             e = rod_offset(theta2, self.L2, self.h)
             reach = (np.abs(s) < 1.0 - REACH_MARGIN) & (e * e < self.L3 * self.L3) & self.valid
-            theta_w = np.arcsin(s)
+            theta_w = arm_angle(w, self.L1, self.x_static)
             r1 = piston_position(theta2, self.L2, self.L3, self.h)
             theta3 = rod_angle(theta2, self.L2, self.L3, self.h)
             G = motion_ratio(theta2, theta3, theta_w, self.L1, self.L2)

@@ -664,13 +664,12 @@ def simulate_cases(cases: Cases, settings: RideSettings = RideSettings(), integr
     method = np.full(m, "", dtype=object)
     Y = np.zeros((m, 2))
     shoot_next = np.full(m, settings.min_periods, dtype=np.int64)
-    chunk = 1
 
     while True:
         active = np.flatnonzero((status == OK) & (converged_k == 0) & (hist.count < maxp))
         if active.size == 0:
             break
-        nper = np.full(active.size, chunk, dtype=np.int64)
+        nper = np.ones(active.size, dtype=np.int64)  # one period per round, then the checks
         stats, Yend, st = _advance_rows(integrator, Y, P, status, active, nper, nsteps, cases.tables)
         alive = active[st == OK]
         okrows = st == OK

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .kinematics import crank_length
+from .kinematics import Geometry
 from .parameters import DESIGN_VARIABLES, ISUParameters
 from .ride import RideResult, RideSettings, build_cases, simulate_cases
 
@@ -110,13 +110,13 @@ def as_design_array(designs):
 
 
 def crank_length_of(designs, params: ISUParameters):
-    """L2 [m] of each design (MODEL.md section 2); NaN where L1 cannot reach the travel."""
+    """L2 [m] of each design (MODEL.md section 2); NaN where L1 cannot reach the travel.
+
+    The reach rule is :class:`Geometry`'s, so a design is valid here exactly
+    when the ride model can simulate it.
+    """
     d = as_design_array(designs)
-    L1 = d[:, 0]
-    ok = (L1 > -params.x_static) & (L1 >= params.L_JA + params.x_static)
-    L1s = np.where(ok, L1, 1.0)
-    L2 = crank_length(L1s, params.x_static, params.L_JA, params.N, params.P_ni, params.A_o)
-    return np.where(ok, L2, np.nan)
+    return Geometry(d[:, 0], np.ones(len(d)), params).L2
 
 
 def objectives(rms, side, settings: StudySettings):
