@@ -42,12 +42,26 @@ def test_damper_force_by_hand_at_baseline():
 
 
 def test_damper_coefficients_by_hand_for_flipped_valve():
+    # k = rho A_o^3 / 2 = 850 * 2.62144e-7 / 2 = 1.114112e-4 kg m^3; orifices
+    # n Cz A_z = 3 * 0.7 * 7.0686e-6 = 1.48440e-5 m^2; valve Cd A_d = 0.6 * 1.96350e-5 = 1.17810e-5 m^2.
     k = 850.0 * 6.4e-3**3 / 2
     orifices = 3 * 0.7 * math.pi * 0.003**2 / 4
     valve = 0.6 * math.pi * 0.005**2 / 4
     c_comp, c_reb = damper_coefficients(3e-3, 5e-3, 3, P.replace(check_valve="rebound"))
     assert float(c_comp) == pytest.approx(k / orifices**2, rel=1e-12)
     assert float(c_reb) == pytest.approx(k / (orifices + valve) ** 2, rel=1e-12)
+    # the hand numbers: 1.114112e-4 / 1.48440e-5^2 and 1.114112e-4 / 2.66220e-5^2 [N s^2/m^2]
+    assert float(c_comp) == pytest.approx(5.05621e5, rel=1e-5)
+    assert float(c_reb) == pytest.approx(1.57163e5, rel=1e-5)
+
+
+@pytest.mark.parametrize("design", [dict(Dz=3e-3, Dd=5e-3, n=3), dict(Dz=2e-3, Dd=4e-3, n=2)])
+def test_flipping_the_check_valve_swaps_the_two_coefficients(design):
+    # The valve only chooses which stroke gets the extra flow area.
+    c_comp, c_reb = damper_coefficients(*design.values(), P)
+    f_comp, f_reb = damper_coefficients(*design.values(), P.replace(check_valve="rebound"))
+    assert float(f_comp) == pytest.approx(float(c_reb), rel=1e-14)
+    assert float(f_reb) == pytest.approx(float(c_comp), rel=1e-14)
 
 
 @pytest.mark.parametrize("check_valve", ["compression", "rebound"])
@@ -81,6 +95,10 @@ def test_damper_force_by_hand_at_bound_designs(design):
     v = 0.8
     expected = 850.0 * 6.4e-3**3 * v**2 / (2 * (design["n"] * 0.7 * A_z + 0.6 * A_d) ** 2)
     assert float(_force(v, **design)) == pytest.approx(expected, rel=1e-12)
+    # the hand numbers: 850 * 2.62144e-7 * 0.64 / 2 = 7.13030e-5 over area^2, with area
+    # 2 * 0.7 * 3.1416e-6 + 0.6 * 1.2566e-5 = 1.19381e-5 m^2 -> 5.00313e5 N;
+    # 5 * 0.7 * 2.8274e-5 + 0.6 * 1.1310e-4 = 1.66819e-4 m^2 -> 2562.24 N.
+    assert expected == pytest.approx({2: 5.00313e5, 5: 2562.24}[design["n"]], rel=1e-5)
 
 
 # ---------------------------------------------------------------- linkage forces
@@ -95,15 +113,25 @@ def test_side_force_vanishes_at_zero_rod_angle(mu):
     assert float(side_force(-F_P, 0.0, mu)) == 0.0
 
 
-def test_side_force_without_friction_is_f_p_tan_theta3():
-    np.testing.assert_allclose(side_force(F_P, THETA3, 0.0), F_P * np.tan(THETA3), rtol=1e-14)
+# Rod slopes whose forces are round numbers by hand (mu = 0, F_P = 46 000 N): the wall takes
+# the rod force's lateral part, the rod force is the hypotenuse of the force triangle.
+#   3-4-5 rod, tan = 3/4:    F_cs = 0.75 F_P = 34 500 N,       F_con = 5/4 F_P = 57 500 N
+#   45 deg, tan = 1:         F_cs = F_P = 46 000 N,            F_con = sqrt(2) F_P = 65 053.8 N
+#   -30 deg, tan = -1/sqrt3: F_cs = -F_P / sqrt3 = -26 558.1 N, F_con = 2 F_P / sqrt3 = 53 116.2 N
+HAND_SLOPES = [(math.atan2(3.0, 4.0), 34500.0, 57500.0), (math.pi / 4, 46000.0, 65053.82),
+               (-math.pi / 6, -26558.11, 53116.22)]
+
+
+@pytest.mark.parametrize("theta3, F_cs, F_con", HAND_SLOPES)
+def test_side_and_rod_force_without_friction_by_hand(theta3, F_cs, F_con):
+    assert float(side_force(F_P, theta3, 0.0)) == pytest.approx(F_cs, rel=1e-6)
+    assert float(rod_force(F_P, theta3, 0.0)) == pytest.approx(F_con, rel=1e-6)
 
 
 def test_rod_force_without_friction_closes_force_triangle():
-    # mu = 0: F_con = F_P / cos(theta3), and F_con^2 = F_P^2 + F_cs^2.
+    # mu = 0: F_con^2 = F_P^2 + F_cs^2 (the axial force and the wall force are at right angles).
     F_con = rod_force(F_P, THETA3, 0.0)
     F_cs = side_force(F_P, THETA3, 0.0)
-    np.testing.assert_allclose(F_con, F_P / np.cos(THETA3), rtol=1e-14)
     np.testing.assert_allclose(F_con**2, F_P**2 + F_cs**2, rtol=1e-12)
 
 
@@ -118,19 +146,39 @@ def _implicit_side_force(F, theta3, mu):
 @pytest.mark.parametrize("theta3", THETA3.tolist())
 def test_side_and_rod_force_with_friction_satisfy_eqs_19_21(mu, theta3):
     F_cs = float(side_force(F_P, theta3, mu))
-    assert F_cs == pytest.approx(_implicit_side_force(F_P, theta3, mu), rel=1e-10)
-    assert F_cs == pytest.approx((F_P - mu * F_cs) * math.tan(theta3), rel=1e-12)
+    root = _implicit_side_force(F_P, theta3, mu)
+    assert F_cs == pytest.approx(root, rel=1e-10)
+    # Free body of the piston with the bracketed root: the rod force along the rod balances
+    # the wall force across the bore and the piston force less friction along it (Eqs. 19-21).
     F_con = float(rod_force(F_P, theta3, mu))
-    assert F_con == pytest.approx((F_P - mu * F_cs) / math.cos(theta3), rel=1e-12)
+    assert F_con * math.sin(theta3) == pytest.approx(root, rel=1e-10)
+    assert F_con * math.cos(theta3) + mu * root == pytest.approx(F_P, rel=1e-10)
 
 
-@pytest.mark.parametrize("mu", [0.0, 0.2])
-def test_wheel_force_is_net_axial_force_times_motion_ratio(mu):
-    G = 0.33
-    for theta3 in THETA3:
-        F_cs = _implicit_side_force(F_P, theta3, mu)
-        expected = (F_P - mu * F_cs) * G  # MODEL.md section 5 / linkage docstring
-        assert float(wheel_force(F_P, G, theta3, mu)) == pytest.approx(expected, rel=1e-10)
+W_TRAVEL = np.array([-0.11, -0.05, 0.1, 0.2, 0.3])  # wheel travels with theta3 != 0 [m]
+
+
+@pytest.mark.parametrize("L1, L3", [(0.40, 0.23), (0.60, 0.20)])
+def test_wheel_force_without_friction_is_virtual_work(L1, L3):
+    # mu = 0: F_wheel dw = F_P d(dY), with d(dY)/dw by a central difference of the piston travel.
+    g, step = Geometry(L1, L3, P), 1e-5
+    st = g.state(W_TRAVEL)
+    fd = (g.state(W_TRAVEL + step)["dY"] - g.state(W_TRAVEL - step)["dY"]) / (2 * step)
+    np.testing.assert_allclose(wheel_force(F_P, st["G"], st["theta3"], 0.0), F_P * fd, rtol=1e-6)
+
+
+@pytest.mark.parametrize("mu", [0.05, 0.2])
+def test_wheel_force_with_friction_balances_the_crank_moment(mu):
+    # Eqs. 30, 33: the rod force F_con (free body of the piston, from the bracketed root)
+    # acts on the crank with lever L2 sin(theta2 - theta3); the wheel force on the arm with
+    # lever L1 cos(theta_w). Arm and crank turn together, so the two moments balance.
+    g = Geometry(0.40, 0.23, P)
+    st = g.state(W_TRAVEL)
+    for i, theta3 in enumerate(st["theta3"]):
+        F_con = (F_P - mu * _implicit_side_force(F_P, theta3, mu)) / math.cos(theta3)
+        moment = F_con * float(g.L2) * math.sin(st["theta2"][i] - theta3)
+        F_w = float(wheel_force(F_P, st["G"][i], theta3, mu))
+        assert F_w * 0.40 * math.cos(st["theta_w"][i]) == pytest.approx(moment, rel=1e-10)
 
 
 # ---------------------------------------------------------------- static equilibrium

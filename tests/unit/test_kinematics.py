@@ -44,23 +44,39 @@ def test_baseline_crank_length_matches_hand_calculation_and_paper():
     assert float(g.L2) == pytest.approx(0.12991, rel=1e-4)
 
 
-@pytest.mark.parametrize("L1", [0.35, 0.45, 0.5282, 0.60])
-def test_crank_length_by_hand_for_other_arms(L1):
-    assert float(Geometry(L1, 0.25, P).L2) == pytest.approx(hand_L2(L1), rel=1e-12)
+# L2 = N L1 cos(theta_ST) / (P_ni A_o cos(theta_FJ / 2)) by hand, P_ni A_o = 92800 N:
+#   L1 0.35:   10290 * 0.88494 / (92800 * 0.85443) = 0.11484 m
+#   L1 0.45:   13230 * 0.93209 / (92800 * 0.91487) = 0.14525 m
+#   L1 0.5282: 15529 * 0.95119 / (92800 * 0.93902) = 0.16951 m
+#   L1 0.60:   17640 * 0.96239 / (92800 * 0.95310) = 0.19194 m
+@pytest.mark.parametrize("L1, L2", [(0.35, 0.11484), (0.45, 0.14525), (0.5282, 0.16951), (0.60, 0.19194)])
+def test_crank_length_by_hand_for_other_arms(L1, L2):
+    assert float(Geometry(L1, 0.25, P).L2) == pytest.approx(L2, rel=5e-5)
+
+
+@pytest.mark.parametrize("L1, L3", DESIGNS)
+def test_crank_length_puts_the_charged_spring_in_equilibrium_at_static(L1, L3):
+    # What L2 is for: at static the spring force P_ni A_o, through the motion ratio
+    # d(dY)/dw (a central difference of the piston travel), carries the load N.
+    g, step = Geometry(L1, L3, P), 1e-5
+    G0 = (g.state(step)["dY"] - g.state(-step)["dY"]) / (2 * step)
+    assert 145e5 * 6.4e-3 * float(G0) == pytest.approx(2.94e4, rel=1e-8)
 
 
 def test_derived_angles_by_hand():
-    # beta1 = arcsin(h / L2) = arcsin(cos(theta_FJ / 2)) = pi/2 - theta_FJ/2 (Eqs. 1-2),
-    # beta2 = beta1 + theta_FJ (Eq. 3); theta_ST, theta_FJ from their definitions.
-    L1 = 0.40
-    theta_ST = math.asin(0.163 / L1)
-    theta_FJ = theta_ST + math.asin((0.3630 - 0.163) / L1)
-    g = Geometry(L1, 0.23, P)
-    assert float(g.theta_ST) == pytest.approx(theta_ST, rel=1e-12)
-    assert float(g.theta_FJ) == pytest.approx(theta_FJ, rel=1e-12)
-    assert float(g.h) == pytest.approx(hand_L2(L1) * math.cos(theta_FJ / 2), rel=1e-12)
-    assert float(g.beta1) == pytest.approx(math.pi / 2 - theta_FJ / 2, rel=1e-12)
-    assert float(g.beta2) == pytest.approx(math.pi / 2 + theta_FJ / 2, rel=1e-12)
+    # L1 = 0.40 m. At static the wheel is 0.163 m below the pivot: L1 sin(theta_ST) = 0.163,
+    # theta_ST = asin(0.4075) = 0.419715 rad. At full jounce it is 0.363 - 0.163 = 0.200 m
+    # = L1 / 2 above it, so the arm turns a further pi/6: theta_FJ = 0.419715 + 0.523599
+    # = 0.943314 rad. h = L2 cos(theta_FJ / 2) = 0.129909 * 0.890817 = 0.115725 m (Eq. 1);
+    # beta1 = arcsin(h / L2) = pi/2 - theta_FJ/2 = 1.099140 rad (Eq. 2), beta2 = beta1 + theta_FJ (Eq. 3).
+    g = Geometry(0.40, 0.23, P)
+    assert 0.40 * math.sin(float(g.theta_ST)) == pytest.approx(0.163, rel=1e-12)
+    assert float(g.theta_FJ - g.theta_ST) == pytest.approx(math.pi / 6, rel=1e-12)
+    assert float(g.theta_ST) == pytest.approx(0.419715, abs=1e-6)
+    assert float(g.theta_FJ) == pytest.approx(0.943314, abs=1e-6)
+    assert float(g.h) == pytest.approx(0.115725, abs=1e-6)
+    assert float(g.beta1) == pytest.approx(1.099140, abs=1e-6)
+    assert float(g.beta2) == pytest.approx(1.099140 + 0.943314, abs=2e-6)
 
 
 @pytest.mark.parametrize("L1, L3", DESIGNS)
@@ -116,11 +132,27 @@ def test_loop_closure_eq13():
                                rtol=1e-12, atol=1e-15)
 
 
-def test_arm_angle_is_arcsin_of_wheel_height():
-    w = np.linspace(P.L_RE, P.L_JA, 11)
+def test_arm_angle_by_hand():
+    # L1 = 0.40 m, wheel height above the pivot x = w - 0.163 m, sin(theta_w) = x / L1:
+    #   w = 0.363 (full jounce): x = +0.200 = L1 / 2          -> theta_w = +pi/6
+    #   w = 0.163:               x = 0                        -> theta_w = 0 (arm horizontal)
+    #   w = -0.037:              x = -0.200 = -L1 / 2         -> theta_w = -pi/6
+    #   w = -0.119843:           x = -0.282843 = -L1 / sqrt 2 -> theta_w = -pi/4 (inside full rebound -0.12)
+    w = np.array([0.363, 0.163, -0.037, 0.163 - 0.40 / math.sqrt(2.0)])
     st = Geometry(0.40, 0.23, P).state(w)
-    expected = [math.asin((wi - 0.163) / 0.40) for wi in w]
-    np.testing.assert_allclose(st["theta_w"], expected, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(st["theta_w"], [math.pi / 6, 0.0, -math.pi / 6, -math.pi / 4], atol=1e-12)
+
+
+def test_wheel_stays_on_the_arm_circle_outboard_of_the_pivot():
+    # The wheel centre (L1 cos theta_w, L1 sin theta_w) sits at the height x = w + x_static,
+    # on the outboard side (cos theta_w > 0); at static the arm hangs theta_ST below the horizontal.
+    g = Geometry(L1S, L3S, P)
+    w = np.linspace(P.L_RE, P.L_JA, 11)[:, None]
+    theta_w = g.state(w)["theta_w"]
+    np.testing.assert_allclose(L1S * np.sin(theta_w), np.broadcast_to(w + P.x_static, theta_w.shape),
+                               rtol=0, atol=1e-15)
+    assert np.all(np.cos(theta_w) > 0)
+    np.testing.assert_allclose(g.state(0.0)["theta_w"], -g.theta_ST, rtol=1e-14)
 
 
 @pytest.mark.parametrize("L1, L3", DESIGNS)
