@@ -53,6 +53,9 @@ def main():
     t_par = time.perf_counter() - t0
     sims = np.concatenate([p[0]["rms_acceleration"].to_numpy() for p in parts])
     status = np.concatenate([p[0]["status"].to_numpy() for p in parts])
+    reason, count = np.unique(np.concatenate([p[0]["reason"].to_numpy() for p in parts])[status != "ok"],
+                              return_counts=True)
+    by_reason = "".join(f", {c} {r}" for r, c in zip(reason, count))
 
     t0 = time.perf_counter()
     sub = X[:args.subset]
@@ -75,7 +78,7 @@ def main():
     rel = np.abs(ours[both] / ref[both] - 1.0)
 
     n_sub = len(ref)
-    print(f"designs x conditions      : {len(X)} x {nc} = {n_sims} simulations ({(status != 'ok').sum()} failed)")
+    print(f"designs x conditions      : {len(X)} x {nc} = {n_sims} simulations ({(status != 'ok').sum()} failed{by_reason})")
     print(f"compiled batch, {args.jobs} jobs    : {t_par:8.2f} s wall, {n_sims / t_par:8.1f} simulations/s")
     print(f"compiled batch, 1 process : {t_ours_sub:8.2f} s for the {n_sub}-simulation subset, "
           f"{n_sub / t_ours_sub:8.1f} simulations/s")

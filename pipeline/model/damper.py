@@ -41,5 +41,20 @@ def damper_force(dY_dot, c_comp, c_reb):
 
     Positive in compression; the force has the sign of the velocity.
     """
-    c = np.where(dY_dot > 0.0, c_comp, c_reb)
+    return orifice_force(dY_dot, np.where(dY_dot > 0.0, c_comp, c_reb))
+
+
+@register_jitable
+def damper_force_scalar(dY_dot, c_comp, c_reb):
+    """:func:`damper_force` of one scalar velocity, for compiled code.
+
+    The compiled ride kernel calls this form: in numba, ``np.where`` on
+    scalars makes the whole kernel about 2x slower (benchmarks/simulate.py).
+    """
+    return orifice_force(dY_dot, c_comp if dY_dot > 0.0 else c_reb)
+
+
+@register_jitable
+def orifice_force(dY_dot, c):
+    """F_c = c dY_dot |dY_dot| [N] with the stroke's coefficient c [N s^2/m^2] (Eq. 31)."""
     return c * dY_dot * np.abs(dY_dot)

@@ -26,8 +26,19 @@ from .parameters import CHARGE_CHOICES, EOS_CHOICES, KELVIN_OFFSET
 KPA = 1e3  # Pa per kPa: the Beattie-Bridgeman constants are in kPa units.
 MOL_PER_KMOL = 1e3  # CoolProp works in mol, the paper in kmol.
 
-#: Integer codes of the equations of state inside the compiled ride model.
-EOS_CODE = {name: i for i, name in enumerate(EOS_CHOICES)}
+# Integer codes of the equations of state inside the compiled ride model
+# (the kernel branches on these names, so the order of EOS_CHOICES is free).
+EOS_BB = 0
+EOS_IDEAL_ISOTHERMAL = 1
+EOS_IDEAL_ADIABATIC = 2
+EOS_REFERENCE = 3
+
+#: Code of each equation of state, by name (the kernel's ``C_EOS`` column).
+EOS_CODE = {"bb": EOS_BB, "ideal_isothermal": EOS_IDEAL_ISOTHERMAL, "ideal_adiabatic": EOS_IDEAL_ADIABATIC,
+            "reference": EOS_REFERENCE}
+if set(EOS_CODE) != set(EOS_CHOICES) or len(set(EOS_CODE.values())) != len(EOS_CODE):
+    raise ImportError(f"gas.EOS_CODE {sorted(EOS_CODE)} must give each of EOS_CHOICES {sorted(EOS_CHOICES)} "
+                      "its own code")
 
 # The reference table spans these multiples of the static molar volume;
 # a state outside it is reported as a failed design, never extrapolated.
@@ -59,6 +70,22 @@ def pressure_bb(v, T, A0, B0, a, b, c, R):
 def pressure_ideal(V, P0, V0, exponent):
     """Ideal-gas polytropic pressure P0 (V0/V)^exponent [Pa] (paper Fig. 7)."""
     return P0 * (V0 / V) ** exponent
+
+
+@register_jitable
+def table_pressure(v, ln_v0, d_ln_v, ln_p):
+    """Pressure [Pa] at molar volume v [m^3/kmol] from a tabulated ln P (scalar, compiled code).
+
+    ``ln P`` is linear in ``ln v`` between the points ``ln_v0 + j d_ln_v`` of
+    a :class:`ReferenceTable` (its ``ln_p`` row); NaN outside the table.
+    """
+    u = (np.log(v) - ln_v0) / d_ln_v  # position in table steps
+    npts = ln_p.shape[0]
+    if u < 0.0 or u > npts - 1.0:
+        return np.nan
+    j = min(int(u), npts - 2)
+    fr = u - j
+    return np.exp(ln_p[j] * (1.0 - fr) + ln_p[j + 1] * fr)
 
 
 def pressure_reference(v, T):

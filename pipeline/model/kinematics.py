@@ -2,10 +2,11 @@
 
 Functions are pure and take and return floats or numpy arrays (and are
 ``register_jitable``, so compiled code may call them). The compiled ride kernel
-(:func:`pipeline.model.ride._forces`) evaluates the same equations in an
-algebraically equivalent form without inverse trigonometry, for speed; the
-tests hold it to these functions through the ``solve_ivp`` reference model
-(:mod:`pipeline.model.ride_scipy`), which is built from them.
+(:func:`pipeline.model.ride.forces.isu_forces`) calls :func:`crank_slider`, the
+same equations in an algebraically equivalent form without inverse
+trigonometry, for speed; the tests hold it to these functions directly and
+through the ``solve_ivp`` reference model (:mod:`pipeline.model.ride_scipy`),
+which is built from them.
 
 Conventions (MODEL.md section 2): ``w`` is the wheel travel from static [m],
 jounce positive; ``x = w + x_static`` the wheel height relative to the arm
@@ -84,6 +85,49 @@ def motion_ratio(theta2, theta3, theta_w, L1, L2):
     (Eqs. 30, 33): F_wheel = F_P G, and the piston velocity dY_dot = G w_dot.
     """
     return L2 * np.sin(theta2 - theta3) / (np.cos(theta3) * L1 * np.cos(theta_w))
+
+
+@register_jitable
+def crank_slider(s, sin_phi, cos_phi, L1, L2, L3, h):
+    """Piston position, rod angle and motion ratio without inverse trigonometry (scalars).
+
+    With sin(theta_w) = s = x / L1 and cos(theta_w) = sqrt(1 - s^2), theta2 =
+    phi - theta_w (Eqs. 4-5, phi = beta2 - theta_ST) and the rod's
+    L3 sin(theta3) = e (Eq. 13, j-component), L3 cos(theta3) = sqrt(L3^2 - e^2).
+
+    Parameters
+    ----------
+    s : float
+        x / L1 = sin(theta_w) [-], |s| < 1.
+    sin_phi, cos_phi : float
+        sin and cos of phi = beta2 - theta_ST [-].
+    L1, L2, L3, h : float
+        Arm, crank and rod lengths and cylinder offset [m].
+
+    Returns
+    -------
+    closes : bool
+        False where the rod cannot close the loop (|e| >= L3); the other
+        values are then 0.
+    r1 : float
+        Piston position [m] (Eq. 14).
+    tan3 : float
+        tan(theta3) [-] (Eq. 17).
+    G : float
+        Motion ratio [-] (:func:`motion_ratio`).
+    """
+    cw = np.sqrt(1.0 - s * s)  # cos(theta_w)
+    sin2 = sin_phi * cw - cos_phi * s  # sin(theta2)
+    cos2 = cos_phi * cw + sin_phi * s  # cos(theta2)
+    e = h - L2 * sin2  # L3 sin(theta3), Eq. 13 j-component (rod_offset)
+    rad = L3 * L3 - e * e
+    if rad <= 0.0:
+        return False, 0.0, 0.0, 0.0
+    root = np.sqrt(rad)  # L3 cos(theta3)
+    r1 = L2 * cos2 + root  # Eq. 14
+    tan3 = e / root  # Eq. 17
+    G = L2 * (sin2 * root - cos2 * e) / (root * L1 * cw)  # L2 sin(theta2 - theta3) / (cos theta3 L1 cos theta_w)
+    return True, r1, tan3, G
 
 
 class Geometry:

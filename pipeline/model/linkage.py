@@ -20,8 +20,13 @@ from numba.extending import register_jitable
 @register_jitable
 def side_force(F_P, theta3, mu):
     """Signed side force of the piston on the cylinder wall F_cs [N] (Eqs. 19-20)."""
-    t = np.tan(theta3)
-    return F_P * t / (1.0 + mu * t)
+    return side_force_tan3(F_P, np.tan(theta3), mu)
+
+
+@register_jitable
+def side_force_tan3(F_P, tan3, mu):
+    """:func:`side_force` for a rod angle given by tan(theta3) [-] (Eqs. 19-20)."""
+    return F_P * tan3 / (1.0 + mu * tan3)
 
 
 @register_jitable
@@ -34,7 +39,13 @@ def rod_force(F_P, theta3, mu):
 @register_jitable
 def wheel_force(F, G, theta3, mu):
     """Vertical wheel force [N] of an axial piston force F [N] (Eqs. 30, 33)."""
-    return F * G / (1.0 + mu * np.tan(theta3))
+    return wheel_force_tan3(F, G, np.tan(theta3), mu)
+
+
+@register_jitable
+def wheel_force_tan3(F, G, tan3, mu):
+    """:func:`wheel_force` for a rod angle given by tan(theta3) [-] (Eqs. 30, 33)."""
+    return F * G / (1.0 + mu * tan3)
 
 
 @register_jitable

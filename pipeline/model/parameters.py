@@ -18,6 +18,9 @@ from dataclasses import dataclass
 #: Names of the five design variables, in the order of a design array.
 DESIGN_VARIABLES = ("L1", "L3", "Dz", "Dd", "n")
 
+#: The design variables that take integer values (sampled in equal strata, rounded by the optimiser).
+INTEGER_VARIABLES = ("n",)
+
 #: The paper's baseline design (Table A1): L1 [m], L3 [m], Dz [m], Dd [m], n [-].
 BASELINE_DESIGN = {"L1": 0.40, "L3": 0.23, "Dz": 3e-3, "Dd": 5e-3, "n": 3}
 

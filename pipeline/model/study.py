@@ -13,12 +13,13 @@ For designs v = [L1, L3, Dz, Dd, n] and the configured conditions
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
 from .kinematics import Geometry
 from .parameters import DESIGN_VARIABLES, ISUParameters
-from .ride import RideResult, RideSettings, build_cases, simulate_cases
+from .ride import RideResult, RideSettings, build_cases, reasons, simulate_cases
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,9 @@ class StudyResult:
         Largest per-condition RMS [m/s^2], the binding RMS constraint.
     status, message : ndarray of str, shape (n,)
         ``"ok"`` or ``"failed"`` per design, with the first failed condition's message.
+    status_code : ndarray of int, shape (n,)
+        The first failed condition's status code (:class:`~pipeline.model.ride.Status`; 0 when ok);
+        ``reason`` is its name.
     feasible : ndarray of bool, shape (n,)
     """
 
@@ -94,7 +98,13 @@ class StudyResult:
     max_rms: np.ndarray
     status: np.ndarray
     message: np.ndarray
+    status_code: np.ndarray
     feasible: np.ndarray
+
+    @property
+    def reason(self):
+        """Reason of each design's first failed condition (object array of str, ``""`` when ok)."""
+        return reasons(self.status_code)
 
 
 def as_design_array(designs):
@@ -119,12 +129,75 @@ def crank_length_of(designs, params: ISUParameters):
     return Geometry(d[:, 0], np.ones(len(d)), params).L2
 
 
-def objectives(rms, side, settings: StudySettings):
-    """f1 = mean + lambda std of the RMS values and f2 = max side force, per row."""
+@dataclass(frozen=True)
+class Objective:
+    """A per-design response of the study, computed from the design's conditions.
+
+    Attributes
+    ----------
+    name : str
+        Column and metamodel name (``f1``); predictions are ``<name>_pred``.
+    unit : str
+        Plain-text unit (``m/s^2``).
+    label : str
+        Plain-text definition, without the unit (``f1 = mu_RMS + lambda sigma_RMS``).
+    tex : str
+        Matplotlib axis label, with the unit.
+    description : str
+        One sentence for tables and docs.
+    compute : callable
+        ``compute(rms, side_force, settings) -> ndarray (n,)``: ``rms`` the RMS
+        body acceleration [m/s^2] and ``side_force`` the largest side force
+        [N] per design and condition, both shape (n, n_cond).
+    """
+
+    name: str
+    unit: str
+    label: str
+    tex: str
+    description: str
+    compute: Callable[[np.ndarray, np.ndarray, StudySettings], np.ndarray]
+
+
+def _robust_rms(rms, side, settings):
     ddof = 0 if settings.deviation == "population" else 1
-    f1 = rms.mean(axis=1) + settings.robustness_weight * rms.std(axis=1, ddof=ddof)
-    f2 = side.max(axis=1)
-    return f1, f2
+    return rms.mean(axis=1) + settings.robustness_weight * rms.std(axis=1, ddof=ddof)  # Section 4.1, f1
+
+
+def _peak_side_force(rms, side, settings):
+    return side.max(axis=1)  # Section 4.1, f2
+
+
+def _max_rms(rms, side, settings):
+    return rms.max(axis=1)  # the RMS constraint holds for every condition when it holds for the largest
+
+
+#: The study's objectives, minimised (paper Section 4.1), in the order of the optimiser's F columns.
+OBJECTIVES = (
+    Objective("f1", "m/s^2", "f1 = mu_RMS + lambda sigma_RMS", r"$f_1 = \mu_{RMS} + \lambda\,\sigma_{RMS}$ [m/s$^2$]",
+              "robust ride comfort: mean plus lambda deviations of the RMS body acceleration over the conditions",
+              _robust_rms),
+    Objective("f2", "N", "f2 = max |F_cs|", r"$f_2 = \max|F_{cs}|$ [N]",
+              "largest side force on the cylinder wall over the conditions' steady-state windows",
+              _peak_side_force),
+)
+#: The response the RMS constraint is checked on (max_rms <= rms_limit).
+CONSTRAINT_RESPONSE = Objective("max_rms", "m/s^2", "max_rms = max a_RMS", r"$\max\, a_{RMS}$ [m/s$^2$]",
+                                "largest per-condition RMS body acceleration (constraint: <= the RMS limit)",
+                                _max_rms)
+#: Every per-design response a metamodel is fitted to: the objectives, then the constraint response.
+RESPONSES = OBJECTIVES + (CONSTRAINT_RESPONSE,)
+
+
+def objectives(rms, side, settings: StudySettings):
+    """The :data:`OBJECTIVES` per row (f1 = mean + lambda std of the RMS values, f2 = max side force).
+
+    Returns
+    -------
+    tuple of ndarray, shape (n,)
+        One array per objective, in :data:`OBJECTIVES` order.
+    """
+    return tuple(o.compute(rms, side, settings) for o in OBJECTIVES)
 
 
 def evaluate_designs(designs, settings: StudySettings, params: ISUParameters, eos="bb",
@@ -150,13 +223,16 @@ def evaluate_designs(designs, settings: StudySettings, params: ISUParameters, eo
     L2 = crank_length_of(d, params)
     status = np.where(all_ok, "ok", "failed").astype(object)
     message = np.full(n, "", dtype=object)
+    status_code = np.zeros(n, dtype=np.int64)
     msgs = rides.message.reshape(n, nc)
+    codes = rides.status_code.reshape(n, nc)
     for i in np.flatnonzero(~all_ok):
         j = int(np.flatnonzero(~ok[i])[0])
         c = settings.conditions[j]
         message[i] = (f"{c.temperature_C:g} degC, {c.frequency_Hz:g} Hz, {c.amplitude_m:g} m: {msgs[i, j]}")
+        status_code[i] = codes[i, j]
     with np.errstate(invalid="ignore"):
         feasible = (all_ok & (max_rms <= settings.rms_limit)
                     & (L2 >= settings.L2_min) & (L2 <= settings.L2_max))
     return StudyResult(designs=d, conditions=settings.conditions, L2=L2, rides=rides, rms=rms, f1=f1, f2=f2,
-                       max_rms=max_rms, status=status, message=message, feasible=feasible)
+                       max_rms=max_rms, status=status, message=message, status_code=status_code, feasible=feasible)

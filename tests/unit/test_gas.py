@@ -279,3 +279,38 @@ def test_bb_second_virial_limit():
         B2 = 5.046e-2 - 136.2 / (R * T) - 4.2e4 / T**3
         Z = bb_pkg(v, T) / 1e3 * v / (R * T)
         assert (Z - 1) * v == pytest.approx(B2, rel=1e-3)
+
+
+# ---------------------------------------------------------------- the compiled ride kernel's gas law
+
+def _by_hand(eos, V, charge):
+    """Pressure [Pa] of each law at gas volume V [m^3], from this file's independent references."""
+    if eos == "bb":
+        return bb_by_hand(V / charge.n_kmol, charge.T)
+    if eos == "ideal_isothermal":
+        return charge.P0 * charge.V0 / V
+    if eos == "ideal_adiabatic":
+        return charge.P0 * (charge.V0 / V) ** P.gamma
+    return coolprop(V / charge.n_kmol, charge.T)[0]
+
+
+@pytest.mark.parametrize("T_C0", [20.0, 120.0])
+def test_each_eos_name_reaches_its_law_in_the_ride_kernel(T_C0):
+    """The kernel picks the law by the name's code (gas.EOS_CODE), whatever the order of EOS_CHOICES."""
+    from pipeline.model import ride
+
+    w = 0.25  # jounce [m], deep enough that the four laws differ by more than a percent
+    design = (0.4, 0.23, 3e-3, 5e-3, 3)
+    dY = Geometry(np.array([0.4]), np.array([0.23]), P).state(w)["dY"][0]
+    kernel, hand = {}, {}
+    for eos in EOS_CHOICES:
+        cases = ride.build_cases(*design, T_C0, 2.0, 0.05, P, eos=eos)
+        f = ride.isu_forces(0.0, -w, 0.0, cases.P[0], cases.tables)  # at t = 0 the road is at q = 0: w = -x_s
+        assert f[7] == ride.OK and f[2] == pytest.approx(w, abs=1e-15)
+        charge = gas.gas_charge(eos, P.charge, T_C0, P)
+        kernel[eos] = f[3] / P.A_o  # F_k = P A_o (Eq. 29)
+        hand[eos] = _by_hand(eos, charge.V_static - P.A_o * dY, charge)
+    for eos in EOS_CHOICES:
+        assert kernel[eos] == pytest.approx(hand[eos], rel=1e-9 if eos != "reference" else 1e-5), eos
+        others = [e for e in EOS_CHOICES if e != eos]
+        assert all(abs(hand[e] / kernel[eos] - 1) > 1e-3 for e in others), (eos, kernel, hand)

@@ -133,6 +133,7 @@ def test_arm_reaching_vertical_is_failed_with_message():
     cases = ride.build_cases(0.4, 0.23, 3e-3, 5e-3, 3, 20.0, 3.0, 0.4, P.replace(k_stop=1e5))
     r = ride.simulate_cases(cases)
     assert r.status[0] == "failed"
+    assert r.status_code[0] == ride.ARM_VERTICAL and r.reason[0] == "arm_vertical"
     assert "vertical" in r.message[0]
     assert np.isnan(r.rms_acceleration[0])
 
@@ -141,6 +142,7 @@ def test_no_periodic_state_within_cap_is_failed():
     d = [PAPER_OPTIMUM_DESIGN[k] for k in ("L1", "L3", "Dz", "Dd", "n")]
     r = ride.simulate_cases(ride.build_cases(*d, 20.0, 1.0, 0.05, P), RideSettings(max_time=3.0))
     assert r.status[0] == "failed"
+    assert r.status_code[0] == ride.NO_PERIODIC and r.reason[0] == "no_periodic"
     assert "no periodic steady state" in r.message[0]
 
 
@@ -148,7 +150,42 @@ def test_arm_too_short_is_failed_before_simulating():
     st = StudySettings.grid([20], [1], 0.05)
     r = evaluate_designs([[0.15, 0.23, 3e-3, 5e-3, 3]], st, P)
     assert r.status[0] == "failed" and "L1 must exceed" in r.message[0]
+    assert r.status_code[0] == ride.INVALID_DESIGN and r.reason[0] == "invalid_design"
+    assert r.rides.status_code[0] == ride.INVALID_DESIGN
     assert np.isnan(r.f1[0]) and not r.feasible[0]
+
+
+def test_arm_vertical_at_0p2m_is_one_reason_whatever_the_forcing_period():
+    """Designs of the paper's space driven to the arm's vertical at A = 0.2 m (configs/paper-a020.yaml):
+    the messages name different forcing periods, the status code and reason are one."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from pipeline.stages import StageError
+    from pipeline.stages.simulate import check_failures
+
+    X = [[0.391, 0.225, 0.0053, 0.0071, 4], [0.372, 0.267, 0.0035, 0.0119, 5], [0.366, 0.208, 0.0039, 0.0115, 4]]
+    r = evaluate_designs(X, StudySettings.grid([20, 70, 120], [3], 0.2), P)
+    rides = r.rides
+    failed = rides.status == "failed"
+    assert failed.sum() == 8 and rides.status[-1] == "ok"  # the last design survives 3 Hz at 120 degC
+    assert set(rides.status_code[failed]) == {ride.ARM_VERTICAL} and set(rides.reason[failed]) == {"arm_vertical"}
+    assert len(set(rides.message[failed])) >= 2  # "in forcing period 2 ...", "... 3 ...", "... 4 ..."
+    assert rides.status_code[-1] == ride.OK and rides.reason[-1] == ""
+    assert list(r.status_code) == [ride.ARM_VERTICAL] * 3 and list(r.reason) == ["arm_vertical"] * 3
+    assert rides.to_dict(0)["reason"] == "arm_vertical"
+    responses = pd.DataFrame({"status": r.status, "reason": r.reason, "message": r.message})
+    with pytest.raises(StageError, match=r"100% of the designs failed.*most common: 3 x arm_vertical \(e\.g\. ") as e:
+        check_failures(responses, SimpleNamespace(max_failed_share=0.5))
+    assert str(e.value).count(" x ") == 1  # one cause, one entry
+
+
+def test_status_codes_are_stable_and_named():
+    assert [int(s) for s in ride.Status] == list(range(len(ride.Status)))  # stored in simulations.parquet
+    assert ride.REASONS == {0: "", 1: "arm_vertical", 2: "rod_open", 3: "gas_volume", 4: "gas_table",
+                            5: "no_periodic", 6: "invalid_design"}
+    assert list(ride.reasons(np.array([0, 5, 1]))) == ["", "no_periodic", "arm_vertical"]
 
 
 def test_every_failed_simulation_has_a_message_and_every_ok_one_numbers():
@@ -158,6 +195,7 @@ def test_every_failed_simulation_has_a_message_and_every_ok_one_numbers():
     r = evaluate_designs(X, StudySettings.grid([20], [3], 0.2), P.replace(k_stop=3e5)).rides
     ok = r.status == "ok"
     assert all(m for m in r.message[~ok])
+    assert np.all((r.status_code == ride.OK) == ok) and all(r.reason[~ok]) and not any(r.reason[ok])
     for name in ride.RESULT_FIELDS:
         assert np.all(np.isfinite(getattr(r, name)[ok]))
         assert np.all(np.isnan(getattr(r, name)[~ok]))
@@ -169,3 +207,24 @@ def test_results_do_not_depend_on_batch_composition():
     together = evaluate_designs(d, st, P)
     alone = [evaluate_designs(d[i:i + 1], st, P) for i in range(3)]
     np.testing.assert_array_equal(together.rms, np.vstack([a.rms for a in alone]))
+
+
+# -- the kernel's trig-free kinematics against the array functions ---------
+
+def test_crank_slider_matches_geometry_state():
+    """kinematics.crank_slider (called by the kernel) against Geometry.state's inverse-trigonometric form."""
+    from pipeline.model.kinematics import Geometry, crank_slider
+
+    for L1, L3 in [(0.4, 0.23), (0.5282, 0.3498), (0.36, 0.2)]:
+        g = Geometry(np.array([L1]), np.array([L3]), P)
+        phi = g.beta2[0] - g.theta_ST[0]
+        w = np.linspace(P.L_RE - 0.05, P.L_JA + 0.05, 101)
+        st = g.state(w)
+        for i, wi in enumerate(w):
+            s = (wi + P.x_static) / L1
+            closes, r1, tan3, G = crank_slider(s, np.sin(phi), np.cos(phi), L1, g.L2[0], L3, g.h[0])
+            assert closes == st["reach"][i]
+            if closes:
+                assert r1 == pytest.approx(st["r1"][i], rel=1e-12)
+                assert tan3 == pytest.approx(np.tan(st["theta3"][i]), rel=1e-9, abs=1e-12)
+                assert G == pytest.approx(st["G"][i], rel=1e-9)

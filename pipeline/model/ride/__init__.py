@@ -1,0 +1,43 @@
+"""1-DOF ride model under sinusoidal road input (paper Eqs. 35-37, MODEL.md section 6).
+
+``m_s x_s'' = F_wk(w, T0) + F_wc(w, w') + F_stop(w) - m_s g``, with the road
+``q(t) = A sin(2 pi f t)``, the suspension travel ``w = q - x_s`` and a rigid
+track. Each simulation starts at rest at the static position and is run to
+its periodic steady state by a compiled (numba) fixed-step RK4 scheme over a
+whole batch of designs x conditions.
+
+Modules, one per concept:
+
+- :mod:`.columns`: layout of the kernel's parameter row (``C_*``) and
+  per-period statistics (``S_*``);
+- :mod:`.forces`: the compiled force law :func:`isu_forces` and its
+  integrator :data:`ISU`;
+- :mod:`.integrator`: :class:`Integrator`, compiled RK4 stepping around any
+  force law;
+- :mod:`.results`: :class:`RideSettings`, :class:`RideResult`, the status
+  codes (:class:`Status`) and their messages;
+- :mod:`.cases`: :func:`build_cases` packs designs and conditions into
+  :class:`Cases`;
+- :mod:`.steady`: the steady-state driver :func:`simulate_cases` and
+  :func:`steady_trajectory`.
+"""
+from .cases import Cases, build_cases
+from .columns import *  # noqa: F403 (the C_* and S_* indices, COLUMNS, STATS, N_COLS, N_STATS)
+from .columns import __all__ as _column_names
+from .forces import ISU, isu_forces
+from .integrator import SUBSTEPS, Integrator
+from .results import (ARM_VERTICAL, GAS_TABLE, GAS_VOLUME, INVALID_DESIGN, NO_PERIODIC, OK, REASONS, RESULT_FIELDS,
+                      ROD_OPEN, STATUS_MESSAGES, RideResult, RideSettings, Status, reasons)
+from .steady import simulate_cases, steady_trajectory
+
+#: The ISU integrator's compiled period driver and trajectory recorder.
+advance = ISU.advance
+trajectory = ISU.trajectory
+
+__all__ = [
+    *_column_names,
+    "Cases", "build_cases", "ISU", "isu_forces", "SUBSTEPS", "Integrator",
+    "OK", "ARM_VERTICAL", "ROD_OPEN", "GAS_VOLUME", "GAS_TABLE", "NO_PERIODIC", "INVALID_DESIGN", "Status",
+    "STATUS_MESSAGES", "REASONS", "reasons", "RESULT_FIELDS", "RideResult", "RideSettings",
+    "simulate_cases", "steady_trajectory", "advance", "trajectory",
+]

@@ -1,0 +1,85 @@
+"""The compiled force law of the ISU ride model (paper Eqs. 35-37, MODEL.md section 6).
+
+``m_s x_s'' = F_wk(w, T0) + F_wc(w, w') + F_stop(w) - m_s g`` with the road
+``q(t) = A sin(2 pi f t)`` and the suspension travel ``w = q - x_s``. The law
+is assembled from the ``register_jitable`` functions of the model's modules
+(kinematics, gas, damper, linkage) and reads one simulation's parameter row
+(:mod:`.columns`); :data:`ISU` is the integrator built around it.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .. import damper as _damper
+from .. import gas as _gas
+from .. import kinematics as _kin
+from .. import linkage as _linkage
+from ..gas import EOS_BB, EOS_IDEAL_ADIABATIC, EOS_IDEAL_ISOTHERMAL
+from .columns import (C_A, C_A0, C_AMP, C_AO, C_B, C_B0, C_C, C_CCOMP, C_CPHI, C_CREB, C_EOS, C_G, C_GAMMA, C_H,
+                      C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R, C_R1S, C_SPHI,
+                      C_T, C_TAB, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST)
+from .integrator import Integrator
+from .results import ARM_VERTICAL, GAS_TABLE, GAS_VOLUME, OK, ROD_OPEN
+
+
+@njit(cache=True)
+def isu_forces(t, xs, vs, p, tab_lnp):
+    """Body acceleration and linkage forces at time t [s] for state (x_s [m], x_s' [m/s]).
+
+    Parameters
+    ----------
+    t, xs, vs : float
+        Time from phase 0 [s], body position [m] and velocity [m/s].
+    p : ndarray, shape (N_COLS,)
+        The simulation's parameter row (:mod:`.columns`).
+    tab_lnp : ndarray, shape (n_tables, n_points)
+        ln P of the reference-EOS tables.
+
+    Returns
+    -------
+    tuple
+        (acc [m/s^2], F_cs [N], w [m], F_k [N], F_c [N], G [-], F_stop [N],
+        code); code != OK (:mod:`.results`) flags a state the model cannot
+        represent, and the other entries except w are then 0.
+    """
+    amp = p[C_AMP]
+    om = p[C_OMEGA]
+    q = amp * np.sin(om * t)
+    qd = amp * om * np.cos(om * t)
+    w = q - xs
+    wd = qd - vs
+    s = (w + p[C_XST]) / p[C_L1]  # sin(theta_w)
+    if abs(s) >= 1.0 - _kin.REACH_MARGIN:
+        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ARM_VERTICAL
+    closes, r1, tan3, G = _kin.crank_slider(s, p[C_SPHI], p[C_CPHI], p[C_L1], p[C_L2], p[C_L3], p[C_H])
+    if not closes:
+        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ROD_OPEN
+    V = p[C_VST] - p[C_AO] * (r1 - p[C_R1S])  # Eqs. 18, 23 with dZ = (A_o / A_g) dY
+    if V <= 0.0:
+        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, GAS_VOLUME
+    # The equation of state by its named code (gas.EOS_CODE). Written here rather than
+    # in a helper taking the row: that call is not inlined and slows the kernel by ~9 %.
+    eos = int(p[C_EOS])
+    if eos == EOS_BB:
+        P = _gas.pressure_bb(V / p[C_NMOL], p[C_T], p[C_A0], p[C_B0], p[C_A], p[C_B], p[C_C], p[C_R])  # Eq. 22
+    elif eos == EOS_IDEAL_ISOTHERMAL:
+        P = _gas.pressure_ideal(V, p[C_P0], p[C_V0], 1.0)
+    elif eos == EOS_IDEAL_ADIABATIC:
+        P = _gas.pressure_ideal(V, p[C_P0], p[C_V0], p[C_GAMMA])
+    else:  # EOS_REFERENCE: build_cases writes only the codes of gas.EOS_CODE
+        P = _gas.table_pressure(V / p[C_NMOL], p[C_TLNV0], p[C_TDLNV], tab_lnp[int(p[C_TAB])])
+        if np.isnan(P):  # outside the table
+            return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, GAS_TABLE
+    F_k = P * p[C_AO]  # Eq. 29
+    F_c = _damper.damper_force_scalar(G * wd, p[C_CCOMP], p[C_CREB])  # Eq. 31 at the piston velocity G w'
+    F_P = F_k + F_c
+    F_cs = _linkage.side_force_tan3(F_P, tan3, p[C_MU])  # Eqs. 19-20
+    F_w = _linkage.wheel_force_tan3(F_P, G, tan3, p[C_MU])  # Eqs. 30, 33
+    F_stop = _linkage.stop_force(w, p[C_LJA], p[C_LRE], p[C_KSTOP])
+    acc = (F_w + F_stop) / p[C_MS] - p[C_G]  # Eq. 35
+    return acc, F_cs, w, F_k, F_c, G, F_stop, OK
+
+
+#: The integrator of the ISU model.
+ISU = Integrator(isu_forces)
