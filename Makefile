@@ -16,7 +16,7 @@ PKG := $(shell find pipeline -name '*.py' 2>/dev/null)
 STAGE = $(ISU) $(1) --config $(CONFIG) --skip-current
 
 .DEFAULT_GOAL := help
-.PHONY: help install all sample simulate fit sensitivity optimize verify report test test-slow benchmark clean browser
+.PHONY: help install all sample simulate fit sensitivity optimize verify trajectories report test test-slow benchmark clean browser
 
 ## help: list the targets
 help:
@@ -32,39 +32,51 @@ $(STAMP): pyproject.toml
 ## install: build .venv from pyproject.toml (every other target does this first)
 install: $(STAMP)
 
+# One rule per stage of pipeline/graph.py (tests/unit/test_graph.py checks them against it): a stage's
+# file is its first output (metamodels/selection.json and report/report.html stand for those folders),
+# its prerequisites are the files of the stages whose outputs it reads; a stage that reads no artifact
+# depends on the config file and the package sources. `--skip-current` makes each stage do nothing when
+# its outputs still match the config and the code; `touch` then dates the file for make.
+
 $(DATA)/samples.parquet: $(CONFIG) $(PKG) | $(STAMP)
 	$(call STAGE,sample) && touch $@
 
-$(DATA)/responses.parquet: $(DATA)/samples.parquet
+$(DATA)/simulations.parquet: $(DATA)/samples.parquet
 	$(call STAGE,simulate) && touch $@
 
-$(DATA)/validation.csv: $(DATA)/responses.parquet
+$(DATA)/validation.csv: $(DATA)/simulations.parquet
 	$(call STAGE,fit) && touch $@
 
 $(DATA)/sobol.csv: $(DATA)/validation.csv
 	$(call STAGE,sensitivity) && touch $@
 
-$(DATA)/optimum.json: $(DATA)/validation.csv
+$(DATA)/pareto.csv: $(DATA)/validation.csv
 	$(call STAGE,optimize) && touch $@
 
-$(DATA)/verification.csv: $(DATA)/optimum.json
+$(DATA)/verification.csv: $(DATA)/pareto.csv
 	$(call STAGE,verify) && touch $@
 
-$(DATA)/report/report.html: $(DATA)/verification.csv $(DATA)/sobol.csv
-	$(ISU) report --config $(CONFIG)
+$(DATA)/trajectories.parquet: $(CONFIG) $(PKG) | $(STAMP)
+	$(call STAGE,trajectories) && touch $@
+
+$(DATA)/report/report.html: $(DATA)/samples.parquet $(DATA)/simulations.parquet $(DATA)/validation.csv \
+		$(DATA)/sobol.csv $(DATA)/pareto.csv $(DATA)/verification.csv $(DATA)/trajectories.parquet
+	$(call STAGE,report) && touch $@
 
 ## sample: Latin-hypercube sample of the design space -> data/<run>/samples.parquet
 sample: $(DATA)/samples.parquet
 ## simulate: full model over every sample x condition (parallel, resumable) -> simulations/responses.parquet
-simulate: $(DATA)/responses.parquet
+simulate: $(DATA)/simulations.parquet
 ## fit: Kriging / RBF / response-surface metamodels, validated -> validation.csv, metamodels/
 fit: $(DATA)/validation.csv
 ## sensitivity: Sobol indices on the metamodels with bootstrap intervals -> sobol.csv
 sensitivity: $(DATA)/sobol.csv
 ## optimize: NSGA-II on the metamodels + local polish -> pareto.csv, optimum.json
-optimize: $(DATA)/optimum.json
+optimize: $(DATA)/pareto.csv
 ## verify: the full model at the optimum and the front -> verification.csv
 verify: $(DATA)/verification.csv
+## trajectories: the baseline's static curves and steady trajectories for Figs. 7-12 -> trajectories.parquet
+trajectories: $(DATA)/trajectories.parquet
 ## report: figures and report.md / report.html from the run's artifacts -> report/
 report: $(DATA)/report/report.html
 ## all: the whole study on CONFIG (default configs/paper.yaml; CONFIG=configs/paper-a020.yaml for 0.2 m)

@@ -99,7 +99,10 @@ optimize:
 verify:
   verify_front: true
 
+trajectories:             # the baseline runs the report's Figs. 7-12 draw
+  amplitude_m: 0.2        # Figs. 10-11 of the paper use 0.2 m
+  frequency_Hz: 3.0
+  temperatures_C: [20, 120]
+
 report:
   figure_dpi: 110
-  trajectory_amplitude_m: 0.2   # Figs. 10-11 of the paper use 0.2 m
-  trajectory_frequency_Hz: 3.0

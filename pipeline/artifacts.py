@@ -5,9 +5,27 @@ and registered in the run's ``manifest.json`` with the lineage hash of the
 config sections it depends on and the package versions it came from. A stage
 reading an input checks that hash against the current config and refuses
 inputs made under another one, naming the stage to rerun.
+
+What an artifact holds follows from its name (:meth:`RunFolder.read`,
+:meth:`RunFolder.write`): ``*.parquet`` and ``*.csv`` a DataFrame, ``*.json``
+a JSON-able dict, ``metamodels`` a folder of joblib files with
+``selection.json``, any other name without extension a folder of files (the
+report).
+
+Two writers. The manifest's read-modify-write holds an exclusive
+``fcntl.flock`` on ``.locks/manifest.lock``, so two stages running at once
+(``make -j2`` runs sensitivity and optimize together) never lose each other's
+entries. A stage holds ``.locks/<stage>.lock`` while it runs: a second
+process running the same stage on the same run folder (a second ``isu run``
+in another terminal) waits for the first, saying once which PID it waits
+for, and then finds the stage up to date instead of computing it again.
+Different stages of one run do not wait for each other. The locks are
+``flock`` locks on open files: the kernel drops them when their process
+ends, also on ``kill -9``, so a lock never outlives its holder.
 """
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import platform
@@ -20,23 +38,16 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from . import graph
+from .jsonable import jsonable
+
 PACKAGES = ("isu-pipeline", "numpy", "scipy", "scikit-learn", "smt", "pymoo", "pandas", "pyarrow", "joblib",
             "numba", "CoolProp", "matplotlib")
 
-# Which stage writes each artifact (for "rerun `make <stage>`" messages).
-PRODUCER = {
-    "samples.parquet": "sample",
-    "simulations.parquet": "simulate",
-    "responses.parquet": "simulate",
-    "validation.csv": "fit",
-    "predictions.csv": "fit",
-    "metamodels": "fit",
-    "sobol.csv": "sensitivity",
-    "pareto.csv": "optimize",
-    "optimum.json": "optimize",
-    "verification.csv": "verify",
-    "verification_conditions.csv": "verify",
-}
+#: Which stage writes each artifact (for "rerun `make <stage>`" messages), from the graph.
+PRODUCER = graph.producers()
+LOCK_DIR = ".locks"  # in the run folder
+SELECTION_FILE = "selection.json"  # in the metamodels folder: response -> chosen model and its scores
 
 
 class ArtifactError(RuntimeError):
@@ -89,12 +100,21 @@ class RunFolder:
             raise ArtifactError(f"{self.manifest_path} is corrupted; rerun the study (`make all`)") from None
 
     def _update_manifest(self, fn):
-        m = self.manifest()
-        fn(m)
-        m["versions"] = package_versions()
-        m["config_digest"] = self.config.digest()
-        with atomic_path(self.manifest_path) as tmp:
-            tmp.write_text(json.dumps(m, indent=2, sort_keys=True))
+        with _flock(self.path / LOCK_DIR / "manifest.lock"):
+            m = self.manifest()
+            fn(m)
+            m["versions"] = package_versions()
+            m["config_digest"] = self.config.digest()
+            with atomic_path(self.manifest_path) as tmp:
+                tmp.write_text(json.dumps(m, indent=2, sort_keys=True))
+
+    @contextmanager
+    def stage_lock(self, stage: str, log=print):
+        """Hold the run folder's lock of ``stage``; wait (saying once for which PID) while another process has it."""
+        with _flock(self.path / LOCK_DIR / f"{stage}.lock", on_wait=lambda pid: log(
+                f"[{self.config.run.name}] {stage}: waiting for process {pid}, which is running {stage} "
+                f"in {self.path}")):
+            yield
 
     def register(self, name: str, stage: str):
         lineage = self.config.lineage_hash(stage)
@@ -115,10 +135,14 @@ class RunFolder:
 
     # -- checks -----------------------------------------------------------
     def check(self, name: str):
-        """Raise ArtifactError unless ``name`` exists and matches the current config."""
+        """Raise ArtifactError unless ``name`` exists and matches the current config.
+
+        A folder artifact exists when the file that stands for it does
+        (:func:`pipeline.graph.make_file`: ``metamodels/selection.json``, ``report/report.html``).
+        """
         stage = PRODUCER.get(name, "the stage that writes it")
         path = self.path / name
-        if not path.exists():
+        if not (self.path / graph.make_file(name)).exists():
             raise ArtifactError(f"{path} is missing: run `make {stage} CONFIG=...` (or `isu {stage}`) first")
         entry = self.manifest()["artifacts"].get(name)
         if entry is None:
@@ -135,6 +159,27 @@ class RunFolder:
             return True
         except ArtifactError:
             return False
+
+    # -- any artifact, by name -------------------------------------------------
+    def read(self, name: str):
+        """An input artifact's contents (checked against the current config), by its name's form."""
+        if name.endswith((".parquet", ".csv")):
+            return self.read_table(name)
+        if name.endswith(".json"):
+            return self.read_json(name)
+        if name == "metamodels":
+            return self.read_models(name)
+        raise ArtifactError(f"{name}: a folder of files is an output only; no stage can read it")
+
+    def write(self, name: str, value, stage: str):
+        """Write and register the output ``name`` of ``stage``, by its name's form."""
+        if name.endswith((".parquet", ".csv")):
+            return self.write_table(name, value, stage)
+        if name.endswith(".json"):
+            return self.write_json(name, value, stage)
+        if name == "metamodels":
+            return self.write_models(name, value, stage)
+        return self.write_files(name, value, stage)
 
     # -- tables -----------------------------------------------------------
     def write_table(self, name: str, df: pd.DataFrame, stage: str):
@@ -163,7 +208,7 @@ class RunFolder:
     def write_json(self, name: str, obj, stage: str):
         path = self.path / name
         with atomic_path(path) as tmp:
-            tmp.write_text(json.dumps(obj, indent=2, default=_json_default))
+            tmp.write_text(json.dumps(jsonable(obj), indent=2))
         self.register(name, stage)
         return path
 
@@ -174,7 +219,50 @@ class RunFolder:
         except json.JSONDecodeError:
             raise ArtifactError(f"{path} is corrupted: rerun `make {PRODUCER.get(name, 'the producing stage')}`") from None
 
-    # -- objects (metamodels) and scratch ----------------------------------
+    # -- folders: metamodels, report ---------------------------------------
+    def write_models(self, name: str, models: dict, stage: str):
+        """A folder of fitted models: ``<response>.joblib`` each and ``selection.json``.
+
+        ``selection.json`` holds ``models.selection`` when the mapping has one
+        (:class:`pipeline.stages.fit.Metamodels`), else each model's ``name``.
+        """
+        self.subdir(name)
+        for response, model in models.items():
+            self.write_object(f"{name}/{response}.joblib", model)
+        selection = getattr(models, "selection", None) or {
+            r: {"model": getattr(m, "name", type(m).__name__)} for r, m in models.items()}
+        with atomic_path(self.path / name / SELECTION_FILE) as tmp:
+            tmp.write_text(json.dumps(jsonable(selection), indent=2))
+        self.register(name, stage)
+        return self.path / name
+
+    def read_models(self, name: str) -> dict:
+        """Response -> fitted model of a folder written by :meth:`write_models`."""
+        self.check(name)
+        path = self.path / name / SELECTION_FILE
+        try:
+            selection = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            raise ArtifactError(f"{path} is missing or corrupted: rerun `make {PRODUCER.get(name, 'fit')}`") from None
+        return {r: self.read_object(f"{name}/{r}.joblib") for r in selection}
+
+    def write_files(self, name: str, files: dict, stage: str):
+        """A folder of files: file name -> bytes, str (UTF-8 text) or DataFrame (CSV)."""
+        folder = self.subdir(name)
+        for fname, content in files.items():
+            with atomic_path(folder / fname) as tmp:
+                if isinstance(content, bytes):
+                    tmp.write_bytes(content)
+                elif isinstance(content, str):
+                    tmp.write_text(content, encoding="utf-8")
+                elif isinstance(content, pd.DataFrame):
+                    content.to_csv(tmp, index=False)
+                else:
+                    raise TypeError(f"{name}/{fname}: cannot write a {type(content).__name__} "
+                                    "(bytes, str or DataFrame)")
+        self.register(name, stage)
+        return folder
+
     def write_object(self, name: str, obj):
         """Pickle ``obj`` (joblib) atomically; registered with its folder (``metamodels``)."""
         import joblib
@@ -199,18 +287,29 @@ class RunFolder:
         return p
 
 
-def _json_default(o):
-    import numpy as np
+@contextmanager
+def _flock(path: Path, on_wait=None):
+    """Hold an exclusive ``flock`` on ``path`` (created if missing) for the block.
 
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.floating,)):
-        return None if not np.isfinite(o) else float(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    raise TypeError(f"not JSON serialisable: {type(o)}")
+    When another process holds it, ``on_wait(pid)`` is called once with the
+    PID it wrote into the file, then this blocks until the lock is free. The
+    kernel releases the lock when the holder's file is closed or the holder
+    dies.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            if on_wait is not None:
+                on_wait(os.pread(fd, 32, 0).decode(errors="replace").strip() or "(unknown PID)")
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 class BatchStore:

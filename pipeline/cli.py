@@ -13,7 +13,9 @@ import math
 import re
 import sys
 
-from .config import STAGES, ConfigError, load_config, parse_config
+from . import graph
+from .config import ConfigError, load_config, parse_config
+from .jsonable import jsonable
 from .model.parameters import CHARGE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES
 
 EXIT_USAGE = 2
@@ -85,56 +87,36 @@ def _choice(name, value, allowed):
     return value
 
 
-def _clean(x):
-    """JSON-safe: NaN -> None, numpy -> Python."""
-    import numpy as np
+def _model_inputs(args):
+    """What every model command starts from: the design, the config, the parameters and the equation of state.
 
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return [_clean(v) for v in x.tolist()]
-    if isinstance(x, (np.floating, float)):
-        return None if not math.isfinite(float(x)) else float(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
-
-
-def _config(args):
-    if args.config:
-        return load_config(args.config, getattr(args, "set", None) or ())
-    return parse_config({}, default_name="default")
-
-
-def _model_settings(args, cfg):
+    Returns
+    -------
+    (design dict, Config, ISUParameters, eos name)
+        The config is ``--config`` or the built-in paper study; ``--charge``
+        and ``--eos`` (where the command has them) override the config's.
+    """
+    design = parse_design(args.design)
+    cfg = load_config(args.config) if args.config else parse_config({}, default_name="default")
     params = cfg.model.isu_parameters()
     if getattr(args, "charge", None):
         params = params.replace(charge=_choice("charge", args.charge, CHARGE_CHOICES))
     eos = _choice("eos", args.eos, EOS_CHOICES) if getattr(args, "eos", None) else cfg.model.eos
-    return params, eos
+    return design, cfg, params, eos
 
 
 # -- commands ----------------------------------------------------------------
 
 def cmd_evaluate(args):
-    import numpy as np
+    from .model.study import OBJECTIVES, evaluate_designs
 
-    from .model.study import StudySettings, evaluate_designs
-
-    design = parse_design(args.design)
-    cfg = _config(args)
-    params, eos = _model_settings(args, cfg)
+    design, cfg, params, eos = _model_inputs(args)
     st = cfg.study
-    temps = parse_list("temperature", args.temperature, above=-273.15) if args.temperature is not None else st.temperatures_C
-    freqs = parse_list("frequency", args.frequency, positive=True) if args.frequency is not None else st.frequencies_Hz
-    amp = parse_list("amplitude", args.amplitude, positive=True)[0] if args.amplitude is not None else st.amplitude_m
+    temps = parse_list("temperature", args.temperature, above=-273.15) if args.temperature is not None else None
+    freqs = parse_list("frequency", args.frequency, positive=True) if args.frequency is not None else None
+    amp = parse_list("amplitude", args.amplitude, positive=True)[0] if args.amplitude is not None else None
     full_study = args.temperature is None and args.frequency is None
-    settings = StudySettings.grid(temps, freqs, amp, robustness_weight=st.robustness_weight, deviation=st.deviation,
-                                  rms_limit=st.rms_limit_m_s2, L2_min=st.L2_min_m, L2_max=st.L2_max_m)
+    settings = st.settings(temperatures_C=temps, frequencies_Hz=freqs, amplitude_m=amp)
     res = evaluate_designs([design], settings, params, eos=eos, ride_settings=cfg.model.ride.settings())
     r = res.rides
     conds = []
@@ -149,10 +131,10 @@ def cmd_evaluate(args):
         })
     doc = {
         "design": design, "L2": res.L2[0], "eos": eos, "charge": params.charge, "conditions": conds,
-        "f1": res.f1[0] if full_study else None, "f2": res.f2[0] if full_study else None,
+        **{o.name: getattr(res, o.name)[0] if full_study else None for o in OBJECTIVES},
         "feasible": bool(res.feasible[0]),
     }
-    doc = _clean(doc)
+    doc = jsonable(doc)
     if args.json:
         print(json.dumps(doc))
         return 0
@@ -166,8 +148,8 @@ def cmd_evaluate(args):
               f"{_fmt(c['max_side_force'], '13.1f')} {_fmt(c['travel_min'], '10.4f')} {_fmt(c['travel_max'], '10.4f')} "
               f"{_fmt(c['stop_penetration'], '9.4f')}" + (f"  {c['message']}" if c["message"] else ""))
     if full_study:
-        print(f"f1 = mu + {st.robustness_weight:g} sigma of RMS = {_fmt(doc['f1'], '.4f')} m/s^2   "
-              f"f2 = max |F_cs| = {_fmt(doc['f2'], '.1f')} N   feasible: {doc['feasible']}")
+        print("   ".join(f"{o.label} = {_fmt(doc[o.name], '.6g')} {o.unit}" for o in OBJECTIVES)
+              + f"   (lambda = {st.robustness_weight:g})   feasible: {doc['feasible']}")
     return 0
 
 
@@ -183,13 +165,11 @@ def cmd_curves(args):
 
     from .model.characteristics import static_curves
 
-    design = parse_design(args.design)
-    cfg = _config(args)
-    params, eos = _model_settings(args, cfg)
+    design, cfg, params, eos = _model_inputs(args)
     T = parse_list("temperature", args.temperature, above=-273.15)[0]
     w = np.array(parse_list("points", args.points)) if args.points is not None else None
     c = static_curves(design, T, params, w=w, eos=eos)
-    doc = _clean({k: c[k] for k in ("w", "piston_travel", "rod_angle", "motion_ratio", "gas_pressure",
+    doc = jsonable({k: c[k] for k in ("w", "piston_travel", "rod_angle", "motion_ratio", "gas_pressure",
                                     "wheel_force", "side_force")})
     if args.json:
         print(json.dumps(doc))
@@ -209,11 +189,9 @@ def cmd_curves(args):
 def cmd_damper(args):
     from .model.characteristics import damper_curve
 
-    design = parse_design(args.design)
-    cfg = _config(args)
-    params, _ = _model_settings(args, cfg)
+    design, cfg, params, _ = _model_inputs(args)
     v = parse_list("velocity", args.velocity)
-    doc = _clean({"velocity": v, "force": damper_curve(design, v, params)})
+    doc = jsonable({"velocity": v, "force": damper_curve(design, v, params)})
     if args.json:
         print(json.dumps(doc))
         return 0
@@ -224,14 +202,11 @@ def cmd_damper(args):
 
 
 def cmd_stage(args):
-    from .artifacts import RunFolder
-    from .runner import run_stage, up_to_date
+    from .runner import run_stage
 
     cfg = load_config(args.config, args.set or ())
-    if args.skip_current and up_to_date(args.command, RunFolder(cfg)):
-        print(f"[{cfg.run.name}] {args.command}: up to date, skipped", file=sys.stderr)
-        return 0
-    run_stage(args.command, cfg, log=lambda s: print(s, file=sys.stderr))
+    run_stage(args.command, cfg, log=lambda s: print(s, file=sys.stderr, flush=True),
+              skip_current=args.skip_current)
     return 0
 
 
@@ -239,7 +214,7 @@ def cmd_run(args):
     from .runner import run_all
 
     cfg = load_config(args.config, args.set or ())
-    folder = run_all(cfg, force=args.force, log=lambda s: print(s, file=sys.stderr))
+    folder = run_all(cfg, force=args.force, log=lambda s: print(s, file=sys.stderr, flush=True))
     print(folder.path)
     return 0
 
@@ -298,7 +273,7 @@ def build_parser():
     d.add_argument("--json", action="store_true")
     d.set_defaults(func=cmd_damper)
 
-    for stage in STAGES:
+    for stage in graph.stage_names():
         s = sub.add_parser(stage, help=f"run the {stage} stage")
         s.add_argument("--config", required=True)
         s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a config key")

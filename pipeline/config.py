@@ -3,6 +3,10 @@
 Everything downstream receives typed sections; nothing else reads YAML. A
 bad value raises :class:`ConfigError` with one line naming the key, the value
 and what is allowed; the CLI prints it and exits with code 2.
+
+(Over 400 lines on purpose: the schema is one concept, and a reader of
+``configs/paper.yaml`` finds every section's keys, defaults and checks here,
+in the order of the file.)
 """
 from __future__ import annotations
 
@@ -16,54 +20,29 @@ from typing import Literal, Optional
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from . import graph
 from .model.parameters import (CHARGE_CHOICES, CHECK_VALVE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES,
-                               ISUParameters)
+                               KELVIN_OFFSET, ISUParameters)
 from .model.ride import RideSettings
-from .model.study import StudySettings
+from .model.study import OBJECTIVES, RESPONSES, StudySettings
+from .surrogates import METAMODELS
 
-STAGES = ("sample", "simulate", "fit", "sensitivity", "optimize", "verify", "report")
+STAGES = graph.stage_names()
 
-# Which sections each stage's outputs depend on (its lineage): a stage refuses
-# inputs whose lineage differs from the current config's.
-LINEAGE = {
-    "sample": ("design_space", "sample"),
-    "simulate": ("design_space", "sample", "model", "study", "simulate.max_failed_share"),
-    "fit": ("design_space", "sample", "model", "study", "simulate.max_failed_share", "fit"),
-    "sensitivity": ("design_space", "sample", "model", "study", "simulate.max_failed_share", "fit", "sensitivity"),
-    "optimize": ("design_space", "sample", "model", "study", "simulate.max_failed_share", "fit", "optimize"),
-    "verify": ("design_space", "sample", "model", "study", "simulate.max_failed_share", "fit", "optimize", "verify"),
-}
-
-
-# Source files each stage's outputs depend on (with its upstream stages'):
-# editing them makes the outputs stale, as a config change does.
-_CODE = {
-    "sample": ["stages/sample.py", "model/kinematics.py", "model/parameters.py"],
-    "simulate": ["stages/simulate.py", "model/*.py"],
-    "fit": ["stages/fit.py", "surrogates.py"],
-    "sensitivity": ["stages/sensitivity.py"],
-    "optimize": ["stages/optimize.py"],
-    "verify": ["stages/verify.py"],
-}
-_UPSTREAM = {
-    "sample": ["sample"],
-    "simulate": ["sample", "simulate"],
-    "fit": ["sample", "simulate", "fit"],
-    "sensitivity": ["sample", "simulate", "fit", "sensitivity"],
-    "optimize": ["sample", "simulate", "fit", "optimize"],
-    "verify": ["sample", "simulate", "fit", "optimize", "verify"],
-}
+#: Config keys the outputs of each stage depend on (its lineage, from the graph): a stage refuses
+#: inputs whose lineage differs from the current config's.
+LINEAGE = {name: graph.lineage_params(name) for name in STAGES}
 
 
 def code_digest(stage: str) -> str:
-    """Hash of the package sources the outputs of ``stage`` depend on."""
+    """Hash of the package sources the outputs of ``stage`` depend on (:func:`pipeline.graph.code_globs`)."""
     root = Path(__file__).parent
+    paths = {p for pattern in graph.code_globs(stage) for p in root.glob(pattern)
+             if p.is_file() and "__pycache__" not in p.parts}
     h = hashlib.sha256()
-    for up in _UPSTREAM[stage]:
-        for pattern in _CODE[up]:
-            for path in sorted(root.glob(pattern)):
-                h.update(path.name.encode())
-                h.update(path.read_bytes())
+    for path in sorted(paths):
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
 
@@ -75,25 +54,40 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+def _above_absolute_zero(temperatures_C):
+    for T in temperatures_C:
+        if not T > -KELVIN_OFFSET:
+            raise ValueError(f"temperature {T}: must be above {-KELVIN_OFFSET:g} degC")
+    return temperatures_C
+
+
 class RunSection(_Section):
     name: Optional[str] = None  # run folder under data_dir; default: the config file's stem
     data_dir: str = "data"
 
 
+#: RideSection key -> RideSettings field (the config names carry the unit); the defaults are RideSettings'.
+_RIDE_FIELDS = {"max_step_s": "max_step", "min_steps_per_period": "min_steps_per_period", "max_time_s": "max_time",
+                "max_orbit": "max_orbit", "window_orbits": "window_orbits", "rms_rtol": "rms_rtol",
+                "state_tol": "state_tol", "shooting": "shooting"}
+_RIDE = RideSettings()
+_STUDY = StudySettings(conditions=())
+
+
 class RideSection(_Section):
-    max_step_s: float = Field(1e-3, gt=0)
-    min_steps_per_period: int = Field(200, ge=8)
-    max_time_s: float = Field(300.0, gt=0)
-    max_orbit: int = Field(8, ge=1, le=32)
-    window_orbits: int = Field(5, ge=1)
-    rms_rtol: float = Field(1e-4, gt=0, lt=1)
-    state_tol: float = Field(1e-6, gt=0, lt=1)
-    shooting: bool = True
+    """Numerical settings of the ride simulation (:class:`RideSettings`, whose defaults these are)."""
+
+    max_step_s: float = Field(_RIDE.max_step, gt=0)
+    min_steps_per_period: int = Field(_RIDE.min_steps_per_period, ge=8)
+    max_time_s: float = Field(_RIDE.max_time, gt=0)
+    max_orbit: int = Field(_RIDE.max_orbit, ge=1, le=32)
+    window_orbits: int = Field(_RIDE.window_orbits, ge=1)
+    rms_rtol: float = Field(_RIDE.rms_rtol, gt=0, lt=1)
+    state_tol: float = Field(_RIDE.state_tol, gt=0, lt=1)
+    shooting: bool = _RIDE.shooting
 
     def settings(self) -> RideSettings:
-        return RideSettings(max_step=self.max_step_s, min_steps_per_period=self.min_steps_per_period,
-                            max_time=self.max_time_s, max_orbit=self.max_orbit, window_orbits=self.window_orbits,
-                            rms_rtol=self.rms_rtol, state_tol=self.state_tol, shooting=self.shooting)
+        return RideSettings(**{field: getattr(self, key) for key, field in _RIDE_FIELDS.items()})
 
 
 class ModelSection(_Section):
@@ -123,14 +117,16 @@ class ModelSection(_Section):
 
 
 class StudySection(_Section):
+    """The study's conditions, objectives and constraints (:class:`StudySettings`, whose defaults these are)."""
+
     temperatures_C: list[float] = Field(default_factory=lambda: [20.0, 70.0, 120.0], min_length=1)
     frequencies_Hz: list[float] = Field(default_factory=lambda: [1.0, 2.0, 3.0], min_length=1)
     amplitude_m: float = Field(0.05, gt=0)
-    robustness_weight: float = Field(3.0, ge=0)  # lambda in f1 = mu + lambda sigma
-    deviation: Literal["population", "sample"] = "population"
-    rms_limit_m_s2: float = Field(25.0, gt=0)
-    L2_min_m: float = Field(0.13, gt=0)
-    L2_max_m: float = Field(0.19, gt=0)
+    robustness_weight: float = Field(_STUDY.robustness_weight, ge=0)  # lambda in f1 = mu + lambda sigma
+    deviation: Literal["population", "sample"] = _STUDY.deviation
+    rms_limit_m_s2: float = Field(_STUDY.rms_limit, gt=0)
+    L2_min_m: float = Field(_STUDY.L2_min, gt=0)
+    L2_max_m: float = Field(_STUDY.L2_max, gt=0)
 
     @field_validator("frequencies_Hz")
     @classmethod
@@ -143,10 +139,7 @@ class StudySection(_Section):
     @field_validator("temperatures_C")
     @classmethod
     def _above_zero_K(cls, v):
-        for T in v:
-            if not T > -273.15:
-                raise ValueError(f"temperature {T}: must be above -273.15 degC")
-        return v
+        return _above_absolute_zero(v)
 
     @model_validator(mode="after")
     def _l2_order(self):
@@ -154,10 +147,22 @@ class StudySection(_Section):
             raise ValueError(f"L2_min_m={self.L2_min_m} must be below L2_max_m={self.L2_max_m}")
         return self
 
-    def settings(self) -> StudySettings:
-        return StudySettings.grid(self.temperatures_C, self.frequencies_Hz, self.amplitude_m,
-                                  robustness_weight=self.robustness_weight, deviation=self.deviation,
-                                  rms_limit=self.rms_limit_m_s2, L2_min=self.L2_min_m, L2_max=self.L2_max_m)
+    def settings(self, temperatures_C=None, frequencies_Hz=None, amplitude_m=None) -> StudySettings:
+        """The study settings, over the full grid of temperatures x frequencies.
+
+        Parameters
+        ----------
+        temperatures_C, frequencies_Hz : list of float, optional
+            Conditions instead of the section's (the CLI's ``--temperature``,
+            ``--frequency``) [degC], [Hz].
+        amplitude_m : float, optional
+            Road amplitude instead of the section's [m].
+        """
+        pick = lambda given, own: own if given is None else given
+        return StudySettings.grid(pick(temperatures_C, self.temperatures_C), pick(frequencies_Hz, self.frequencies_Hz),
+                                  pick(amplitude_m, self.amplitude_m), robustness_weight=self.robustness_weight,
+                                  deviation=self.deviation, rms_limit=self.rms_limit_m_s2, L2_min=self.L2_min_m,
+                                  L2_max=self.L2_max_m)
 
 
 class DesignSpaceSection(_Section):
@@ -209,13 +214,15 @@ class SimulateSection(_Section):
         return self
 
 
-METAMODELS = ("kriging", "kriging_regimes", "rbf", "rbf_regularized", "quadratic")
+#: Responses a metamodel can be fitted to: the study's objectives and its constraint response.
+RESPONSE_NAMES = tuple(r.name for r in RESPONSES)
+#: How optimize picks a point of the front: the knee, a weighted sum, or one objective under a bound.
+SELECTIONS = ("knee", "weighted", *(f"{o.name}_bound" for o in OBJECTIVES))
 
 
 class FitSection(_Section):
     candidates: list[Literal[METAMODELS]] = Field(default_factory=lambda: list(METAMODELS), min_length=1)
-    responses: list[Literal["f1", "f2", "max_rms"]] = Field(default_factory=lambda: ["f1", "f2", "max_rms"],
-                                                             min_length=1)
+    responses: list[Literal[RESPONSE_NAMES]] = Field(default_factory=lambda: list(RESPONSE_NAMES), min_length=1)
     test_fraction: float = Field(0.2, gt=0, lt=1)
     cv_folds: int = Field(5, ge=2)
     criterion: Literal["r2", "rmse"] = "r2"
@@ -241,10 +248,19 @@ class OptimizeSection(_Section):
     pop_size: int = Field(100, ge=4)
     n_gen: int = Field(200, ge=1)
     seed: int = 2025
-    selection: Literal["knee", "weighted", "f1_bound", "f2_bound"] = "knee"
-    weights: tuple[float, float] = (0.5, 0.5)  # for "weighted", on objectives normalised over the front
-    bound: Optional[float] = None  # for "f1_bound" / "f2_bound": minimise the other objective under it
+    selection: Literal[SELECTIONS] = "knee"
+    # for "weighted": one weight per objective (OBJECTIVES order), on objectives normalised over the front
+    weights: tuple[float, ...] = (1.0 / len(OBJECTIVES),) * len(OBJECTIVES)
+    bound: Optional[float] = None  # for "<objective>_bound": minimise the other objectives under it
     polish: Literal["slsqp", "nelder-mead", "none"] = "slsqp"
+
+    @field_validator("weights")
+    @classmethod
+    def _one_weight_per_objective(cls, v):
+        names = ", ".join(o.name for o in OBJECTIVES)
+        if len(v) != len(OBJECTIVES) or any(not w >= 0 for w in v):
+            raise ValueError(f"weights {list(v)}: need {len(OBJECTIVES)} weights >= 0, one per objective ({names})")
+        return v
 
     @model_validator(mode="after")
     def _bound_given(self):
@@ -257,10 +273,21 @@ class VerifySection(_Section):
     verify_front: bool = True  # also run the full model at every Pareto point
 
 
+class TrajectoriesSection(_Section):
+    """The baseline runs the report's figures draw (Figs. 7-12)."""
+
+    amplitude_m: float = Field(0.2, gt=0)  # Figs. 10-11 of the paper use 0.2 m
+    frequency_Hz: float = Field(3.0, gt=0)
+    temperatures_C: list[float] = Field(default_factory=lambda: [20.0, 120.0], min_length=1)
+
+    @field_validator("temperatures_C")
+    @classmethod
+    def _above_zero_K(cls, v):
+        return _above_absolute_zero(v)
+
+
 class ReportSection(_Section):
     figure_dpi: int = Field(110, ge=50, le=600)
-    trajectory_amplitude_m: float = Field(0.2, gt=0)  # Figs. 10-11 use 0.2 m in the paper
-    trajectory_frequency_Hz: float = Field(3.0, gt=0)
 
 
 class Config(_Section):
@@ -274,10 +301,11 @@ class Config(_Section):
     sensitivity: SensitivitySection = SensitivitySection()
     optimize: OptimizeSection = OptimizeSection()
     verify: VerifySection = VerifySection()
+    trajectories: TrajectoriesSection = TrajectoriesSection()
     report: ReportSection = ReportSection()
 
     def lineage_hash(self, stage: str) -> str:
-        """Hash of the sections the outputs of ``stage`` depend on."""
+        """Hash of the config keys and the code the outputs of ``stage`` depend on (:data:`LINEAGE`)."""
         full = self.model_dump(mode="json")
         picked = {}
         for key in LINEAGE[stage]:
@@ -360,9 +388,12 @@ def load_config(path, overrides=()) -> Config:
     if not path.is_file():
         raise ConfigError(f"config error: file {str(path)!r} not found")
     try:
-        raw = yaml.safe_load(path.read_text()) or {}
+        raw = yaml.safe_load(path.read_text())
     except yaml.YAMLError as e:
         raise ConfigError(f"config error: {path} is not valid YAML: {str(e).splitlines()[0]}") from None
+    if raw is None or raw == {}:  # a truncated file must not run the paper study on the defaults
+        raise ConfigError(f"config error: {path} is empty; a config that wants the built-in defaults says so "
+                          "with at least `run: {name: ...}`")
     raw = apply_overrides(raw, overrides)
     return parse_config(raw, default_name=path.stem)
 
@@ -372,6 +403,8 @@ class ModelContext:
 
     Attributes
     ----------
+    config : Config
+        The whole validated config (for stages that need other sections).
     params : ISUParameters
     eos : str
     ride : RideSettings
@@ -381,6 +414,7 @@ class ModelContext:
     """
 
     def __init__(self, cfg: Config):
+        self.config = cfg
         self.params = cfg.model.isu_parameters()
         self.eos = cfg.model.eos
         self.ride = cfg.model.ride.settings()

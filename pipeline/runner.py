@@ -1,136 +1,76 @@
-"""Runs stages: reads each stage's inputs from the run folder, calls the stage
-function with its config section, writes its outputs. The only place where
-stages meet files.
+"""Runs stages as :data:`pipeline.graph.GRAPH` declares them: reads a node's
+inputs from the run folder, calls its function with its config section, writes
+its outputs. The only place where stages meet files.
 """
 from __future__ import annotations
 
+import importlib
 import time
 
-from .artifacts import BatchStore, RunFolder, atomic_path
+from . import graph
+from .artifacts import BatchStore, RunFolder
 from .config import STAGES, Config, ModelContext
+from .stages import StageError
 
-# Outputs of each stage (used to skip stages that are up to date in `isu run`).
-OUTPUTS = {
-    "sample": ["samples.parquet"],
-    "simulate": ["simulations.parquet", "responses.parquet"],
-    "fit": ["validation.csv", "predictions.csv", "metamodels"],
-    "sensitivity": ["sobol.csv"],
-    "optimize": ["pareto.csv", "optimum.json"],
-    "verify": ["verification.csv", "verification_conditions.csv"],
-    "report": [],
-}
-
-RESPONSE_COLUMNS = ["sample_id", "L1", "L3", "Dz", "Dd", "n", "L2", "status", "f1", "f2", "max_rms", "feasible"]
+#: Outputs of each stage (used to skip stages that are up to date).
+OUTPUTS = {n.name: n.outputs for n in graph.GRAPH}
 
 
-def run_sample(cfg: Config, folder: RunFolder, ctx: ModelContext):
-    from .stages.sample import sample
-
-    df = sample(cfg.sample, ctx.lower, ctx.upper, ctx.params)
-    folder.write_table("samples.parquet", df, "sample")
-
-
-def run_simulate(cfg, folder, ctx):
-    from .stages.simulate import check_failures, simulate
-
-    samples = folder.read_table("samples.parquet", columns=["sample_id", "L1", "L3", "Dz", "Dd", "n"])
-    store = BatchStore(folder, cfg.lineage_hash("simulate"), cfg.simulate.batch_size)
-    sims, resp = simulate(samples, cfg.simulate, ctx, store)
-    folder.write_table("simulations.parquet", sims, "simulate")
-    folder.write_table("responses.parquet", resp, "simulate")
-    check_failures(resp, cfg.simulate)
+def _resource(kind: str, node: graph.Node, cfg: Config, folder: RunFolder):
+    """The extra keyword argument ``kind`` of a stage function (:attr:`pipeline.graph.Node.resources`)."""
+    if kind == "store":  # the simulate stage's checkpoints, per lineage and batch size
+        return BatchStore(folder, cfg.lineage_hash(node.name), getattr(cfg, node.section_name).batch_size)
+    if kind == "manifest":
+        return folder.manifest()
+    raise ValueError(f"stage {node.name}: unknown resource {kind!r} (known: store, manifest)")
 
 
-def run_fit(cfg, folder, ctx):
-    from .stages.fit import fit
-
-    responses = folder.read_table("responses.parquet", columns=RESPONSE_COLUMNS)
-    out = fit(responses, cfg.fit, ctx)
-    folder.write_table("validation.csv", out.validation, "fit")
-    folder.write_table("predictions.csv", out.predictions, "fit")
-    folder.subdir("metamodels")
-    for response, model in out.models.items():
-        folder.write_object(f"metamodels/{response}.joblib", model)
-    folder.write_json("metamodels/selection.json", out.selection, "fit")
-    folder.register("metamodels", "fit")
+def stage_function(node: graph.Node):
+    """Import the function ``module:name`` of a node."""
+    module_name, func_name = node.func.split(":")
+    module = importlib.import_module(module_name)
+    func = getattr(module, func_name, None)
+    if func is None:
+        raise StageError(f"stage {node.name}: {module_name} has no function {func_name!r}")
+    return func
 
 
-def load_models(cfg, folder):
-    folder.check("metamodels")
-    selection = folder.read_json("metamodels/selection.json")
-    return {r: folder.read_object(f"metamodels/{r}.joblib") for r in selection}
+def call_stage(node: graph.Node, cfg: Config, folder: RunFolder, ctx: ModelContext) -> dict:
+    """Read the inputs of ``node``, run its function, check it returned exactly its outputs."""
+    inputs = {name: folder.read(name) for name in node.inputs}
+    resources = {kind: _resource(kind, node, cfg, folder) for kind in node.resources}
+    out = stage_function(node)(inputs, getattr(cfg, node.section_name), ctx, **resources)
+    missing = [name for name in node.outputs if name not in out]
+    extra = [name for name in out if name not in node.outputs]
+    if missing or extra:
+        raise StageError(f"stage {node.name} returned {sorted(out)}; the graph declares {list(node.outputs)} "
+                         f"(missing {missing}, undeclared {extra})")
+    return out
 
 
-def run_sensitivity(cfg, folder, ctx):
-    from .stages.sensitivity import sensitivity
+def run_stage(stage: str, cfg: Config, log=print, skip_current=False):
+    """Run one stage and record its wall time in the manifest.
 
-    models = load_models(cfg, folder)
-    df = sensitivity(models, cfg.sensitivity, ctx)
-    folder.write_table("sobol.csv", df, "sensitivity")
-
-
-def run_optimize(cfg, folder, ctx):
-    from .stages.optimize import optimize
-
-    models = load_models(cfg, folder)
-    pareto, optimum = optimize(models, cfg.optimize, ctx)
-    folder.write_table("pareto.csv", pareto, "optimize")
-    folder.write_json("optimum.json", optimum, "optimize")
-
-
-def run_verify(cfg, folder, ctx):
-    from .stages.verify import verify
-
-    pareto = folder.read_table("pareto.csv")
-    optimum = folder.read_json("optimum.json")
-    table, conditions = verify(pareto, optimum, cfg.verify, ctx)
-    folder.write_table("verification.csv", table, "verify")
-    folder.write_table("verification_conditions.csv", conditions, "verify")
-
-
-def run_report(cfg, folder, ctx):
-    from .stages.report import report
-
-    inputs = {}
-    for name in ("samples.parquet", "simulations.parquet", "responses.parquet", "validation.csv",
-                 "predictions.csv", "sobol.csv", "pareto.csv", "verification.csv", "verification_conditions.csv"):
-        inputs[name.split(".")[0]] = folder.read_table(name)
-    inputs["optimum"] = folder.read_json("optimum.json")
-    manifest = folder.manifest()
-    out = report(inputs, manifest, cfg, ctx)
-    rdir = folder.subdir("report")
-    for name, png in out.figures.items():
-        with atomic_path(rdir / name) as tmp:
-            tmp.write_bytes(png)
-    for name, text in out.documents.items():
-        with atomic_path(rdir / name) as tmp:
-            tmp.write_text(text, encoding="utf-8")
-    for name, df in out.tables.items():
-        with atomic_path(rdir / name) as tmp:
-            df.to_csv(tmp, index=False)
-
-
-RUNNERS = {
-    "sample": run_sample,
-    "simulate": run_simulate,
-    "fit": run_fit,
-    "sensitivity": run_sensitivity,
-    "optimize": run_optimize,
-    "verify": run_verify,
-    "report": run_report,
-}
-
-
-def run_stage(stage: str, cfg: Config, log=print):
-    """Run one stage and record its wall time in the manifest."""
+    Holds the run folder's lock of the stage (:meth:`RunFolder.stage_lock`):
+    a second process running the same stage waits. With ``skip_current`` a
+    stage whose outputs are current once the lock is held is skipped (so the
+    waiting process does not compute them again).
+    """
+    node = graph.node(stage)
     folder = RunFolder(cfg)
-    folder.write_config()
-    ctx = ModelContext(cfg)
-    t0 = time.perf_counter()
-    log(f"[{cfg.run.name}] {stage} ...")
-    RUNNERS[stage](cfg, folder, ctx)
-    dt = time.perf_counter() - t0
-    folder.record_timing(stage, dt)
+    with folder.stage_lock(stage, log=log):
+        if skip_current and up_to_date(stage, folder):
+            log(f"[{cfg.run.name}] {stage}: up to date, skipped")
+            return folder
+        folder.write_config()
+        ctx = ModelContext(cfg)
+        t0 = time.perf_counter()
+        log(f"[{cfg.run.name}] {stage} ...")
+        out = call_stage(node, cfg, folder, ctx)
+        for name in node.outputs:
+            folder.write(name, out[name], stage)
+        dt = time.perf_counter() - t0
+        folder.record_timing(stage, dt)
     log(f"[{cfg.run.name}] {stage} done in {dt:.1f} s")
     return folder
 
@@ -141,11 +81,8 @@ def up_to_date(stage: str, folder: RunFolder) -> bool:
 
 
 def run_all(cfg: Config, force=False, log=print):
-    """Every stage in order; stages whose outputs match the config are skipped unless ``force``."""
-    folder = RunFolder(cfg)
+    """Every stage in graph order; stages whose outputs match the config are skipped unless ``force``."""
     for stage in STAGES:
-        if not force and up_to_date(stage, folder):
-            log(f"[{cfg.run.name}] {stage}: up to date, skipped")
-            continue
-        run_stage(stage, cfg, log=log)
+        folder = run_stage(stage, cfg, log=log, skip_current=not force)
     return folder
+

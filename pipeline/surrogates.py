@@ -1,6 +1,6 @@
 """Metamodels of the study's responses behind one fit / predict interface.
 
-The candidates of ``config.METAMODELS`` (paper Section 4.3: Kriging, RBF and a
+The candidates of :data:`METAMODELS` (paper Section 4.3: Kriging, RBF and a
 response surface), each a small class following scikit-learn's estimator
 contract:
 
@@ -34,8 +34,6 @@ import warnings
 
 import numpy as np
 from threadpoolctl import threadpool_limits
-
-from .config import METAMODELS
 
 BLAS_THREADS = 1  # per fit / predict: multithreaded BLAS was 20x slower for these small systems under load
 PREDICT_CHUNK = 4096  # rows per predict call (SMT's Kriging builds n x n_train x d distance arrays)
@@ -464,3 +462,5 @@ _CLASSES = {
     "rbf_regularized": RegularizedRBFSurrogate,
     "quadratic": QuadraticSurrogate,
 }
+#: Names of the candidate metamodels (``fit.candidates``), in the order the fit stage tries them by default.
+METAMODELS = tuple(_CLASSES)

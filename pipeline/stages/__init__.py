@@ -1,7 +1,9 @@
 """Pipeline stages: each a function of (its inputs, its config section) -> outputs.
 
-No stage reads or writes files itself; :mod:`pipeline.runner` does, through
-:mod:`pipeline.artifacts`.
+Every stage module exposes ``run(inputs, section, ctx, **resources) -> dict``
+(the contract is in :mod:`pipeline.graph`, which declares each stage's
+inputs, outputs and config keys). No stage reads or writes files itself;
+:mod:`pipeline.runner` does, through :mod:`pipeline.artifacts`.
 """
 
 

@@ -1,6 +1,7 @@
 """Stage 3: metamodels of the responses, chosen by validation (paper Section 4.3).
 
-For each response (``fit.responses``: f1, f2, max_rms) every candidate of
+For each response (``fit.responses``, by default every entry of
+:data:`pipeline.model.study.RESPONSES`: f1, f2, max_rms) every candidate of
 ``fit.candidates`` (:mod:`pipeline.surrogates`) is judged on data it did not
 see, two ways:
 
@@ -30,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ..jsonable import jsonable
 from ..model.parameters import DESIGN_VARIABLES
 from ..surrogates import SurrogateFitError, make_surrogate
 from . import StageError
@@ -40,6 +42,21 @@ MIN_TEST_ROWS = 2  # fewest held-out designs (R^2 needs two)
 VALIDATION_COLUMNS = ["response", "model", "split", "r2", "rmse", "fit_time_s", "n_train", "n_eval", "selected",
                       "info"]
 PREDICTION_COLUMNS = ["response", "model", "sample_id", "split", "actual", "predicted"]
+
+
+class Metamodels(dict):
+    """Response -> selected fitted metamodel, as the ``metamodels`` artifact holds it.
+
+    Attributes
+    ----------
+    selection : dict
+        Response -> {"model", "r2_test", "rmse_test", "r2_cv", "rmse_cv"}
+        (``metamodels/selection.json``).
+    """
+
+    def __init__(self, models, selection):
+        super().__init__(models)
+        self.selection = selection
 
 
 @dataclass
@@ -107,14 +124,8 @@ def _scores(actual, predicted):
     return float(r2_score(actual, predicted)), float(np.sqrt(mean_squared_error(actual, predicted)))
 
 
-def _plain(v):
-    """A float for JSON: None when not finite."""
-    v = float(v)
-    return v if np.isfinite(v) else None
-
-
 def _json(obj):
-    return json.dumps(obj, sort_keys=True, default=lambda o: o.item() if hasattr(o, "item") else str(o))
+    return json.dumps(jsonable(obj), sort_keys=True, default=str)
 
 
 class _Candidate:
@@ -235,10 +246,18 @@ def fit(responses: pd.DataFrame, section, ctx) -> FitOutput:
         except SurrogateFitError as e:
             raise StageError(f"fit: refitting the selected {best.name} on all {n} designs of {response} failed: {e}"
                              ) from None
-        selection[response] = {"model": best.name, **{k: _plain(getattr(best, k)) for k in
+        selection[response] = {"model": best.name, **{k: jsonable(float(getattr(best, k))) for k in
                                                       ("r2_test", "rmse_test", "r2_cv", "rmse_cv")}}
 
     val = pd.DataFrame(validation, columns=VALIDATION_COLUMNS)
     val["selected"] = val["selected"].astype(bool)
     pred = pd.concat(predictions, ignore_index=True)[PREDICTION_COLUMNS]
     return FitOutput(validation=val, predictions=pred, models=models, selection=selection)
+
+
+def run(inputs, section, ctx):
+    """Stage adapter (:mod:`pipeline.graph`): ``responses.parquet`` -> ``validation.csv``, ``predictions.csv``,
+    ``metamodels``."""
+    out = fit(inputs["responses.parquet"], section, ctx)
+    return {"validation.csv": out.validation, "predictions.csv": out.predictions,
+            "metamodels": Metamodels(out.models, out.selection)}

@@ -1,6 +1,7 @@
 """Stage 6: NSGA-II on the metamodels, a compromise point, a local polish.
 
-The problem (paper Section 4.4): minimise the predicted (f1, f2) over the
+The problem (paper Section 4.4): minimise the predicted objectives
+(:data:`pipeline.model.study.OBJECTIVES`: f1, f2) over the
 design bounds subject to
 
 - max_rms_pred(v) <= rms_limit (skipped, and said so, without a ``max_rms``
@@ -27,7 +28,7 @@ normalised over the front (0 at the front's best, 1 at its worst value):
   closest to the ideal point: that one depends on the metric and drifts
   towards the flatter branch.)
 - ``weighted``: minimises w1 f1n + w2 f2n.
-- ``f1_bound`` / ``f2_bound``: minimises the other objective among the points
+- ``f1_bound`` / ``f2_bound`` (``<objective>_bound``): minimises the other objective among the points
   with that objective <= ``bound`` (the point nearest to the bound when none
   meets it, flagged ``bound_met: false``).
 
@@ -37,6 +38,10 @@ coordinates within the bounds, with n held at the chosen integer level and at
 its neighbours. A polished point replaces the NSGA-II one only if it satisfies
 every constraint and lowers the scalarization (or the NSGA-II point itself
 violated a constraint); the optimum records which.
+
+(About 500 lines on purpose: the problem, the selection and the polish share
+the normalisation and the constraint scaling above, and each is read with
+the others; every function stays under a screenful.)
 """
 from __future__ import annotations
 
@@ -46,16 +51,15 @@ import time
 import numpy as np
 import pandas as pd
 
-from ..model.parameters import DESIGN_VARIABLES
-from ..model.study import crank_length_of
+from ..jsonable import jsonable
+from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
+from ..model.study import CONSTRAINT_RESPONSE, OBJECTIVES, RESPONSES, crank_length_of
 from . import StageError
 
-#: Columns of the design array that must be integers.
-INTEGER_VARIABLES = ("n",)
 #: Metamodels the objectives need.
-OBJECTIVE_RESPONSES = ("f1", "f2")
+OBJECTIVE_RESPONSES = tuple(o.name for o in OBJECTIVES)
 #: Metamodel of the largest per-condition RMS acceleration (the RMS constraint).
-RMS_RESPONSE = "max_rms"
+RMS_RESPONSE = CONSTRAINT_RESPONSE.name
 #: Scaled constraint value given to a design whose prediction is not finite.
 NONFINITE_VIOLATION = 1e3
 #: Objective value given to a design whose prediction is not finite (pymoo sorts it last).
@@ -72,8 +76,13 @@ IMPROVEMENT_TOL = 1e-12
 SLSQP_MAXITER = 200
 NELDER_MEAD_MAXITER = 800  # scipy's default for four variables (200 per variable)
 
-PARETO_COLUMNS = [*DESIGN_VARIABLES, "L2", "f1_pred", "f2_pred", "max_rms_pred", "feasible_pred",
+PARETO_COLUMNS = [*DESIGN_VARIABLES, "L2", *(f"{r.name}_pred" for r in RESPONSES), "feasible_pred",
                   "constraint_violation"]
+
+
+def objective_matrix(p):
+    """The objectives of :meth:`SurrogateStudy.evaluate`'s predictions as columns, shape (k, n_obj)."""
+    return np.column_stack([p[name] for name in OBJECTIVE_RESPONSES])
 
 
 # --------------------------------------------------------------------------- the predicted study
@@ -123,8 +132,7 @@ class SurrogateStudy:
             feasible where every entry is <= 0.
         """
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        f1 = self._predict("f1", X)
-        f2 = self._predict("f2", X)
+        out = {name: self._predict(name, X) for name in OBJECTIVE_RESPONSES}
         rms = self._predict(RMS_RESPONSE, X) if self.has_rms else np.full(len(X), np.nan)
         L2 = crank_length_of(X, self.params)
         s = self.study
@@ -133,10 +141,10 @@ class SurrogateStudy:
         if self.has_rms:
             cols.insert(0, (rms - s.rms_limit) / s.rms_limit)
         G = np.column_stack(cols)
-        bad = ~(np.isfinite(f1) & np.isfinite(f2))
+        bad = ~np.all([np.isfinite(out[name]) for name in OBJECTIVE_RESPONSES], axis=0)
         G = np.where(np.isfinite(G), G, NONFINITE_VIOLATION)
         G[bad] = np.maximum(G[bad], NONFINITE_VIOLATION)
-        return {"f1": f1, "f2": f2, "max_rms": rms, "L2": L2, "G": G}
+        return {**out, RMS_RESPONSE: rms, "L2": L2, "G": G}
 
 
 def violation(G):
@@ -176,12 +184,12 @@ def make_problem(study: SurrogateStudy, lower, upper):
 
     class ISUSurrogateProblem(Problem):
         def __init__(self):
-            super().__init__(n_var=len(DESIGN_VARIABLES), n_obj=2, n_ieq_constr=study.n_constr,
+            super().__init__(n_var=len(DESIGN_VARIABLES), n_obj=len(OBJECTIVES), n_ieq_constr=study.n_constr,
                              xl=np.asarray(lower, float), xu=np.asarray(upper, float))
 
         def _evaluate(self, X, out, *args, **kwargs):
             p = study.evaluate(X)
-            F = np.column_stack([p["f1"], p["f2"]])
+            F = objective_matrix(p)
             out["F"] = np.where(np.isfinite(F), F, NONFINITE_OBJECTIVE)
             out["G"] = p["G"]
 
@@ -242,35 +250,37 @@ class Scalarization:
     Parameters
     ----------
     selection : {"knee", "weighted", "f1_bound", "f2_bound"}
-    F_front : ndarray, shape (k, 2)
+        ``<objective>_bound`` for each of :data:`OBJECTIVE_RESPONSES`.
+    F_front : ndarray, shape (k, n_obj)
         The front's predicted objectives; its minimum and maximum per
         objective fix the normalisation (a zero range counts as 1).
-    weights : (float, float)
-        For ``weighted``.
+    weights : sequence of float, length n_obj
+        For ``weighted`` (default: equal weights).
     bound : float or None
         For the ``*_bound`` selections, in the bounded objective's units.
     """
 
-    def __init__(self, selection, F_front, weights=(0.5, 0.5), bound=None):
+    def __init__(self, selection, F_front, weights=None, bound=None):
         F_front = np.atleast_2d(np.asarray(F_front, float))
         self.selection = selection
         self.ideal = F_front.min(axis=0)
         nadir = F_front.max(axis=0)
         rng = nadir - self.ideal
         self.span = np.where(rng > 0, rng, 1.0)
-        self.weights = np.asarray(weights, float)
+        k = len(OBJECTIVE_RESPONSES)
+        self.weights = np.full(k, 1.0 / k) if weights is None else np.asarray(weights, float)
         self.bound = bound
+        bounds = {f"{name}_bound": j for j, name in enumerate(OBJECTIVE_RESPONSES)}
+        self.bounded = bounds.get(selection)
         if selection == "knee":
-            self.w = np.array([1.0, 1.0])
+            self.w = np.ones(k)
         elif selection == "weighted":
             self.w = self.weights
-        elif selection == "f1_bound":
-            self.w = np.array([0.0, 1.0])
-        elif selection == "f2_bound":
-            self.w = np.array([1.0, 0.0])
+        elif self.bounded is not None:  # minimise the other objectives
+            self.w = np.ones(k)
+            self.w[self.bounded] = 0.0
         else:
-            raise StageError(f"optimize.selection={selection!r}: allowed knee, weighted, f1_bound, f2_bound")
-        self.bounded = {"f1_bound": 0, "f2_bound": 1}.get(selection)
+            raise StageError(f"optimize.selection={selection!r}: allowed {', '.join(['knee', 'weighted', *bounds])}")
 
     def normalised(self, F):
         return (np.atleast_2d(F) - self.ideal) / self.span
@@ -303,8 +313,8 @@ class Scalarization:
             i = int(np.argmin(self.value(F)))
         if self.selection == "knee":
             details["definition"] = ("farthest from the chord between the extreme points of the normalised "
-                                     "front, i.e. min f1n + f2n")
-            details["distance_to_chord"] = float((1.0 - self.value(F[i:i + 1])[0]) / math.sqrt(2.0))
+                                     f"front, i.e. min {' + '.join(f'{n}n' for n in OBJECTIVE_RESPONSES)}")
+            details["distance_to_chord"] = float((1.0 - self.value(F[i:i + 1])[0]) / math.sqrt(len(self.w)))
         if self.selection == "weighted":
             details["weights"] = [float(w) for w in self.weights]
         details["ideal"] = [float(v) for v in self.ideal]
@@ -317,7 +327,7 @@ class Scalarization:
 def _merit(study, scal, X):
     """(scalarization, total violation incl. the selection's bound, predictions) at designs X."""
     p = study.evaluate(X)
-    F = np.column_stack([p["f1"], p["f2"]])
+    F = objective_matrix(p)
     G = np.hstack([p["G"], scal.constraint(F)])
     return scal.value(F), violation(G), p
 
@@ -338,7 +348,7 @@ def _polish_level(study, scal, x0, n_level, method, lower, upper):
 
     def parts(u):
         p = study.evaluate(design(u))
-        F = np.column_stack([p["f1"], p["f2"]])
+        F = objective_matrix(p)
         G = np.hstack([p["G"], scal.constraint(F)])[0]
         return float(scal.value(F)[0]), G
 
@@ -403,9 +413,8 @@ def _frame(study, X):
     df = pd.DataFrame(np.asarray(X, float), columns=list(DESIGN_VARIABLES))
     df["n"] = df["n"].round().astype(np.int64)
     df["L2"] = p["L2"]
-    df["f1_pred"] = p["f1"]
-    df["f2_pred"] = p["f2"]
-    df["max_rms_pred"] = p["max_rms"]
+    for r in RESPONSES:
+        df[f"{r.name}_pred"] = p[r.name]
     cv = violation(p["G"])
     df["feasible_pred"] = cv <= 0.0
     df["constraint_violation"] = cv
@@ -414,8 +423,7 @@ def _frame(study, X):
 
 def _num(v):
     """A float for JSON (None for NaN)."""
-    v = float(v)
-    return v if math.isfinite(v) else None
+    return jsonable(float(v))
 
 
 def optimize(models, section, ctx):
@@ -452,10 +460,11 @@ def optimize(models, section, ctx):
     idx, feasible_found = extract_front(X, F, G)
     Xf = X[idx]
     pareto = _frame(study, Xf)
-    order = np.lexsort((pareto["f2_pred"].to_numpy(), pareto["f1_pred"].to_numpy()))
+    pred = [f"{name}_pred" for name in OBJECTIVE_RESPONSES]
+    order = np.lexsort([pareto[c].to_numpy() for c in reversed(pred)])  # by f1_pred, then f2_pred
     pareto = pareto.iloc[order].reset_index(drop=True)
     Xf = Xf[order]
-    Ff = pareto[["f1_pred", "f2_pred"]].to_numpy()
+    Ff = pareto[pred].to_numpy()
 
     scal = Scalarization(section.selection, Ff, weights=section.weights, bound=section.bound)
     if feasible_found:
@@ -473,9 +482,7 @@ def optimize(models, section, ctx):
     optimum = {
         "design": {k: (int(best[k]) if k in INTEGER_VARIABLES else float(best[k])) for k in DESIGN_VARIABLES},
         "L2": _num(best["L2"]),
-        "f1_pred": _num(best["f1_pred"]),
-        "f2_pred": _num(best["f2_pred"]),
-        "max_rms_pred": _num(best["max_rms_pred"]),
+        **{f"{r.name}_pred": _num(best[f"{r.name}_pred"]) for r in RESPONSES},
         "feasible_pred": bool(best["feasible_pred"]),
         "selection": section.selection,
         "selection_details": details,
@@ -491,3 +498,9 @@ def optimize(models, section, ctx):
         "nsga2": stats,
     }
     return pareto, optimum
+
+
+def run(inputs, section, ctx):
+    """Stage adapter (:mod:`pipeline.graph`): ``metamodels`` -> ``pareto.csv``, ``optimum.json``."""
+    pareto, optimum = optimize(inputs["metamodels"], section, ctx)
+    return {"pareto.csv": pareto, "optimum.json": optimum}

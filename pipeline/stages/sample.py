@@ -9,10 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..model.parameters import DESIGN_VARIABLES
+from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
 from ..model.study import crank_length_of
-
-INTEGER_VARIABLES = ("n",)
 
 
 def unit_hypercube(n_samples, n_dims, method, seed):
@@ -62,3 +60,8 @@ def sample(section, lower, upper, params):
     df.insert(0, "sample_id", np.arange(len(df), dtype=np.int64))
     df["L2"] = crank_length_of(x, params)
     return df
+
+
+def run(inputs, section, ctx):
+    """Stage adapter (:mod:`pipeline.graph`): no inputs -> ``samples.parquet``."""
+    return {"samples.parquet": sample(section, ctx.lower, ctx.upper, ctx.params)}

@@ -35,9 +35,8 @@ from contextlib import contextmanager
 import numpy as np
 import pandas as pd
 
-from ..model.parameters import DESIGN_VARIABLES
+from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
 from . import StageError
-from .sample import INTEGER_VARIABLES
 
 ZERO_INDEX_TOL = 1e-3  # total-index CI lower bounds up to this share of the variance count as zero
 
@@ -140,3 +139,8 @@ def sensitivity(models: dict, section, ctx) -> pd.DataFrame:
     df = pd.DataFrame(rows, columns=SOBOL_COLUMNS)
     df["distinguishable"] = df["distinguishable"].astype(bool)
     return df
+
+
+def run(inputs, section, ctx):
+    """Stage adapter (:mod:`pipeline.graph`): ``metamodels`` -> ``sobol.csv``."""
+    return {"sobol.csv": sensitivity(inputs["metamodels"], section, ctx)}

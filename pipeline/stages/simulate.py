@@ -17,8 +17,8 @@ from ..model.ride import RESULT_FIELDS
 from ..model.study import evaluate_designs
 from . import StageError
 
-SIM_COLUMNS = ["sample_id", "condition_id", "temperature_C", "frequency_Hz", "amplitude_m", "status", "message",
-               *RESULT_FIELDS, "orbit_periods", "settle_time", "method"]
+SIM_COLUMNS = ["sample_id", "condition_id", "temperature_C", "frequency_Hz", "amplitude_m", "status", "status_code",
+               "reason", "message", *RESULT_FIELDS, "orbit_periods", "settle_time", "method"]
 
 
 def study_frames(result, ctx, sample_ids):
@@ -27,9 +27,11 @@ def study_frames(result, ctx, sample_ids):
     Returns
     -------
     sims : DataFrame
-        One row per design x condition (:data:`SIM_COLUMNS`).
+        One row per design x condition (:data:`SIM_COLUMNS`); ``status_code``
+        (int64) and ``reason`` (its name, "" when ok) say why a run failed.
     responses : DataFrame
-        One row per design: design, L2, status, message, f1, f2, max_rms, the
+        One row per design: design, L2, status, reason (the first failed
+        condition's, "" when ok), message, f1, f2, max_rms, the
         per-condition RMS (``rms_T20_f1`` ...), feasible, stop_contact (rides a
         travel stop in some condition), n_failed.
     """
@@ -42,6 +44,8 @@ def study_frames(result, ctx, sample_ids):
         "frequency_Hz": np.tile([c.frequency_Hz for c in result.conditions], n),
         "amplitude_m": np.tile([c.amplitude_m for c in result.conditions], n),
         "status": r.status.astype(str),
+        "status_code": r.status_code.astype(np.int64),
+        "reason": r.reason.astype(str),
         "message": r.message.astype(str),
         **{name: getattr(r, name) for name in RESULT_FIELDS},
         "orbit_periods": r.orbit_periods.astype(np.int64),
@@ -53,6 +57,7 @@ def study_frames(result, ctx, sample_ids):
     resp.insert(0, "sample_id", np.asarray(sample_ids, dtype=np.int64))
     resp["L2"] = result.L2
     resp["status"] = result.status.astype(str)
+    resp["reason"] = result.reason.astype(str)
     resp["message"] = result.message.astype(str)
     resp["f1"] = result.f1
     resp["f2"] = result.f2
@@ -128,14 +133,19 @@ def simulate(samples, section, ctx, store):
 
 
 def check_failures(responses, section):
-    """Raise StageError when more than ``max_failed_share`` of the designs failed."""
+    """Raise StageError when more than ``max_failed_share`` of the designs failed.
+
+    The message counts the failed designs by ``reason`` (the three most
+    common), each with one of its messages as an example.
+    """
     failed = (responses["status"] != "ok").mean() if len(responses) else 0.0
     if failed > section.max_failed_share:
-        reasons = responses.loc[responses["status"] != "ok", "message"].str.split(": ", n=1).str[-1]
-        top = reasons.value_counts().head(3)
+        bad = responses.loc[responses["status"] != "ok"]
+        top = bad.groupby("reason", sort=False)["message"].agg(count="size", example="first")
+        top = top.sort_values("count", ascending=False, kind="stable").head(3)
         raise StageError(f"{failed:.0%} of the designs failed (simulate.max_failed_share = "
                          f"{section.max_failed_share:g}); most common: " +
-                         "; ".join(f"{c} x {m}" for m, c in top.items()))
+                         "; ".join(f"{row['count']} x {reason} (e.g. {row['example']})" for reason, row in top.iterrows()))
 
 
 class _loky_runner:
@@ -191,3 +201,19 @@ def _progress(enabled, total, initial):
 
     # disable=None: a bar on a terminal only, not in logs or CI output
     return tqdm(total=total, initial=initial, desc="simulate (batches)", unit="batch", leave=False, disable=None)
+
+
+def run(inputs, section, ctx, store):
+    """Stage adapter (:mod:`pipeline.graph`): ``samples.parquet`` -> ``simulations.parquet``, ``responses.parquet``.
+
+    Raises StageError when more than ``section.max_failed_share`` of the
+    designs failed; the runner then writes no output (the finished batches
+    stay in ``store``).
+    """
+    samples = inputs["samples.parquet"]
+    missing = [c for c in ("sample_id", *DESIGN_VARIABLES) if c not in samples.columns]
+    if missing:
+        raise StageError(f"simulate: samples.parquet lacks columns {missing}; rerun the sample stage")
+    sims, resp = simulate(samples, section, ctx, store)
+    check_failures(resp, section)
+    return {"simulations.parquet": sims, "responses.parquet": resp}

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, PAPER_OPTIMUM_DESIGN
-from ..model.study import evaluate_designs
+from ..model.study import OBJECTIVES, RESPONSES, evaluate_designs
 from . import StageError
 from .simulate import study_frames
 
@@ -21,6 +21,9 @@ from .simulate import study_frames
 ROLES = ("optimum", "baseline", "paper_optimum", "pareto")
 #: Roles whose per-condition rows go to the conditions table.
 CONDITION_ROLES = ("optimum", "baseline", "paper_optimum")
+#: Predicted responses, the objectives first (``f1_pred``, ``f2_pred``, ``max_rms_pred``).
+PRED_COLUMNS = [f"{r.name}_pred" for r in RESPONSES]
+OBJECTIVE_PRED_COLUMNS = [f"{o.name}_pred" for o in OBJECTIVES]
 
 
 def _design_rows(pareto, optimum, verify_front):
@@ -29,21 +32,21 @@ def _design_rows(pareto, optimum, verify_front):
     try:
         d = optimum["design"]
         rows.append({"role": "optimum", **{k: float(d[k]) for k in DESIGN_VARIABLES},
-                     "f1_pred": optimum.get("f1_pred"), "f2_pred": optimum.get("f2_pred"),
-                     "max_rms_pred": optimum.get("max_rms_pred")})
+                     **{c: optimum.get(c) for c in PRED_COLUMNS}})
     except (KeyError, TypeError):
         raise StageError("optimum.json has no complete 'design' (L1, L3, Dz, Dd, n): rerun `make optimize`") from None
     for role, design in (("baseline", BASELINE_DESIGN), ("paper_optimum", PAPER_OPTIMUM_DESIGN)):
         rows.append({"role": role, **{k: float(design[k]) for k in DESIGN_VARIABLES}})
     if verify_front and len(pareto):
-        missing = [c for c in (*DESIGN_VARIABLES, "f1_pred", "f2_pred") if c not in pareto.columns]
+        missing = [c for c in (*DESIGN_VARIABLES, *OBJECTIVE_PRED_COLUMNS) if c not in pareto.columns]
         if missing:
             raise StageError(f"pareto.csv lacks columns {missing}: rerun `make optimize`")
-        cols = [*DESIGN_VARIABLES, "f1_pred", "f2_pred"] + (["max_rms_pred"] if "max_rms_pred" in pareto else [])
+        cols = [*DESIGN_VARIABLES, *OBJECTIVE_PRED_COLUMNS] + [c for c in PRED_COLUMNS
+                                                              if c not in OBJECTIVE_PRED_COLUMNS and c in pareto]
         for rec in pareto[cols].to_dict("records"):
             rows.append({"role": "pareto", **rec})
     df = pd.DataFrame(rows)
-    for c in ("f1_pred", "f2_pred", "max_rms_pred"):
+    for c in PRED_COLUMNS:
         df[c] = pd.to_numeric(df[c] if c in df else np.nan, errors="coerce").astype(float)
     df["n"] = df["n"].round().astype(np.int64)
     return df
@@ -95,18 +98,19 @@ def verify(pareto, optimum, section, ctx):
     out = resp.iloc[which].reset_index(drop=True).drop(columns=["sample_id", *DESIGN_VARIABLES])
     table = pd.concat([rows[["role", *DESIGN_VARIABLES]].reset_index(drop=True),
                        out[["L2"]],
-                       rows[["f1_pred", "f2_pred", "max_rms_pred"]].reset_index(drop=True),
+                       rows[PRED_COLUMNS].reset_index(drop=True),
                        out.drop(columns=["L2"])], axis=1)
     table.insert(0, "design_id", np.arange(len(table), dtype=np.int64))
     with np.errstate(divide="ignore", invalid="ignore"):
-        for r in ("f1", "f2", "max_rms"):
+        for r in (r.name for r in RESPONSES):
             table[f"rel_error_{r}"] = (table[f"{r}_pred"] - table[r]) / table[r]
         base = table.loc[table["role"] == "baseline"].iloc[0]
-        for r in ("f1", "f2"):
+        for r in (o.name for o in OBJECTIVES):
             table[f"improvement_{r}_percent"] = (base[r] - table[r]) / base[r] * 100.0
-    lead = ["design_id", "role", *DESIGN_VARIABLES, "L2", "f1_pred", "f2_pred", "max_rms_pred",
-            "f1", "f2", "max_rms", "rel_error_f1", "rel_error_f2", "rel_error_max_rms", "feasible",
-            "status", "message", "improvement_f1_percent", "improvement_f2_percent"]
+    names = [r.name for r in RESPONSES]
+    lead = ["design_id", "role", *DESIGN_VARIABLES, "L2", *PRED_COLUMNS, *names,
+            *(f"rel_error_{r}" for r in names), "feasible", "status", "message",
+            *(f"improvement_{o.name}_percent" for o in OBJECTIVES)]
     table = table[lead + [c for c in table.columns if c not in lead]]
 
     parts = []
@@ -117,3 +121,10 @@ def verify(pareto, optimum, section, ctx):
         parts.append(c)
     conditions = (pd.concat(parts, ignore_index=True).rename(columns={"sample_id": "design_id"}))
     return table, conditions
+
+
+def run(inputs, section, ctx):
+    """Stage adapter (:mod:`pipeline.graph`): ``pareto.csv``, ``optimum.json`` -> ``verification.csv``,
+    ``verification_conditions.csv``."""
+    table, conditions = verify(inputs["pareto.csv"], inputs["optimum.json"], section, ctx)
+    return {"verification.csv": table, "verification_conditions.csv": conditions}

@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.config import ModelContext, load_config
+from pipeline.config import STAGES, ModelContext, load_config
+from pipeline.graph import GRAPH
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.model.study import evaluate_designs
 from pipeline.runner import run_all
@@ -36,6 +37,8 @@ def test_every_artifact_exists_with_its_columns(smoke_run):
         assert set(cols) <= set(df.columns), (name, set(cols) - set(df.columns))
     manifest = json.loads((folder.path / "manifest.json").read_text())
     assert set(ARTIFACTS) <= set(manifest["artifacts"])
+    assert {out for node in GRAPH for out in node.outputs} <= set(manifest["artifacts"])  # every stage's outputs
+    assert set(STAGES) <= set(manifest["timings"])
     assert {"numpy", "scipy", "smt", "pymoo"} <= set(manifest["versions"])
     assert (folder.path / "metamodels" / "selection.json").exists()
     assert json.loads((folder.path / "optimum.json").read_text())["design"].keys() == set(DESIGN_VARIABLES)
@@ -82,7 +85,7 @@ def test_rerun_skips_stages_that_are_up_to_date(smoke_run):
     lines = []
     run_all(cfg, log=lines.append)
     skipped = [l for l in lines if "up to date, skipped" in l]
-    assert len(skipped) == 6  # every stage but the report
+    assert len(skipped) == len(STAGES)  # every stage, the report too: nothing changed
 
 
 def test_a_study_with_no_feasible_design_finishes_and_says_so(tmp_path):

@@ -124,3 +124,24 @@ def test_console_script_exit_code_and_no_traceback():
     p = subprocess.run([sys.executable, "-m", "pipeline.cli", "evaluate", "--design", "L1=0.4"],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "Traceback" not in p.stderr and p.stdout == ""
+
+
+@pytest.mark.parametrize("command", [["evaluate", "--design", BASE], ["sample"], ["run"]])
+def test_empty_config_file_exit_2_names_the_file(capsys, tmp_path, command):
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("")
+    code, out, err = run_cli(capsys, *command, "--config", str(empty))
+    assert code == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and str(empty) in lines[0] and "empty" in lines[0]
+    assert not (tmp_path / "data").exists()
+
+
+def test_evaluate_readable_nine_conditions_prints_each_objective(capsys):
+    from pipeline.model.study import OBJECTIVES
+
+    code, out, _ = run_cli(capsys, "evaluate", "--design", BASE)
+    last = out.strip().splitlines()[-1]
+    assert code == 0 and "feasible: False" in last
+    for o in OBJECTIVES:
+        assert f"{o.label} = " in last and o.unit in last

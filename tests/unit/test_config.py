@@ -67,3 +67,64 @@ def test_lineage_tracks_only_upstream_sections():
     assert a.lineage_hash("fit") != b.lineage_hash("fit")
     assert a.lineage_hash("simulate") == c.lineage_hash("simulate")  # parallel layout does not change results
     assert a.lineage_hash("sample") != parse_config({"sample": {"seed": 1}}).lineage_hash("sample")
+
+
+@pytest.mark.parametrize("text", ["", "\n", "# only a comment\n", "{}\n"])
+def test_an_empty_config_file_is_refused(tmp_path, text):
+    """A truncated file must not run the paper study on the built-in defaults."""
+    f = tmp_path / "truncated.yaml"
+    f.write_text(text)
+    with pytest.raises(ConfigError) as e:
+        load_config(f)
+    msg = str(e.value)
+    assert "\n" not in msg and str(f) in msg and "empty" in msg and "run:" in msg
+
+
+def test_a_config_holding_only_a_run_name_runs_on_the_defaults(tmp_path):
+    f = tmp_path / "defaults.yaml"
+    f.write_text("run:\n  name: my-defaults\n")
+    cfg = load_config(f)
+    assert cfg.run.name == "my-defaults"
+    assert cfg.model_dump(exclude={"run"}) == parse_config({}).model_dump(exclude={"run"})
+
+
+def test_ride_and_study_defaults_are_the_models_own():
+    from pipeline.model.ride import RideSettings
+    from pipeline.model.study import StudySettings
+
+    assert parse_config({}).model.ride.settings() == RideSettings()
+    study = parse_config({}).study.settings()
+    assert study == StudySettings.grid([20.0, 70.0, 120.0], [1.0, 2.0, 3.0], 0.05)
+    one = parse_config({}).study.settings(temperatures_C=[20.0], frequencies_Hz=[3.0], amplitude_m=0.2)
+    assert [(c.temperature_C, c.frequency_Hz, c.amplitude_m) for c in one.conditions] == [(20.0, 3.0, 0.2)]
+    assert one.robustness_weight == study.robustness_weight and one.rms_limit == study.rms_limit
+
+
+def test_trajectories_section_replaces_the_report_keys():
+    cfg = load_config("configs/paper.yaml")
+    assert (cfg.trajectories.amplitude_m, cfg.trajectories.frequency_Hz) == (0.2, 3.0)
+    assert cfg.trajectories.temperatures_C == [20.0, 120.0]
+    with pytest.raises(ConfigError, match="report.trajectory_amplitude_m"):
+        parse_config({"report": {"trajectory_amplitude_m": 0.2}})
+    with pytest.raises(ConfigError, match="trajectories.amplitude_m=0"):
+        parse_config({"trajectories": {"amplitude_m": 0}})
+    a, b = parse_config({}), parse_config({"trajectories": {"frequency_Hz": 2.0}})
+    assert a.lineage_hash("trajectories") != b.lineage_hash("trajectories")
+    assert a.lineage_hash("report") != b.lineage_hash("report")
+    assert a.lineage_hash("verify") == b.lineage_hash("verify")
+
+
+def test_sample_lineage_includes_the_parameters_its_crank_length_uses():
+    a, b = parse_config({}), parse_config({"model": {"parameters": {"x_static": -0.17}}})
+    assert a.lineage_hash("sample") != b.lineage_hash("sample")
+    assert a.lineage_hash("sample") == parse_config({"model": {"eos": "reference"}}).lineage_hash("sample")
+
+
+def test_objective_names_come_from_the_study():
+    from pipeline.model.study import OBJECTIVES, RESPONSES
+
+    assert parse_config({}).fit.responses == [r.name for r in RESPONSES] == ["f1", "f2", "max_rms"]
+    assert parse_config({"optimize": {"selection": "f2_bound", "bound": 1.0}}).optimize.selection == "f2_bound"
+    with pytest.raises(ConfigError, match="optimize.weights"):
+        parse_config({"optimize": {"weights": [1.0]}})
+    assert len(OBJECTIVES) == 2

@@ -13,11 +13,11 @@ import pandas as pd
 import pytest
 
 from pipeline import surrogates
-from pipeline.config import METAMODELS, FitSection, ModelContext, parse_config
+from pipeline.config import FitSection, ModelContext, parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.stages import StageError
 from pipeline.stages.fit import fit
-from pipeline.surrogates import make_surrogate
+from pipeline.surrogates import METAMODELS, make_surrogate
 
 CTX = ModelContext(parse_config({}))
 LO, HI = CTX.lower, CTX.upper

@@ -1,0 +1,189 @@
+"""The pipeline's stage graph, declared once (the way a Kedro pipeline is a list of nodes).
+
+Each :class:`Node` names a stage's function, the artifacts it reads and
+writes, the config keys its own computation reads and its source files.
+Everything else is derived from :data:`GRAPH` here: the run order, the
+upstream stages of a stage, its lineage (the config keys and code its outputs
+depend on), which stage writes an artifact (for "rerun `make <stage>`"
+messages), the CLI's stage subcommands, ``isu run`` and the report's stage
+order. The Makefile is written by hand; ``tests/unit/test_graph.py`` checks
+its stage targets and prerequisites against this graph.
+
+Adding a stage: a module in ``pipeline/stages/`` with a ``run`` function, one
+:class:`Node` below, its config section in :mod:`pipeline.config`, a Makefile
+target.
+
+The stage function contract::
+
+    run(inputs: dict[str, object], section, ctx: ModelContext, **resources) -> dict[str, object]
+
+``inputs`` maps the node's input artifact names (with extension) to their
+contents, ``section`` is the node's config section, ``ctx`` the
+:class:`~pipeline.config.ModelContext` (``ctx.config`` is the whole config),
+``resources`` the node's :attr:`Node.resources`; the function returns exactly
+the node's outputs. What an artifact name holds in memory is fixed by its
+form (:mod:`pipeline.artifacts` reads and writes it): ``*.parquet`` and
+``*.csv`` a DataFrame, ``*.json`` a JSON-able dict, ``metamodels`` a dict
+response -> fitted metamodel, ``report`` a dict file name -> bytes, str or
+DataFrame.
+
+This module imports nothing from the package: it is data.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Node:
+    """One stage of the pipeline.
+
+    Attributes
+    ----------
+    name : str
+        Stage name = CLI subcommand ``isu <name>`` = make target.
+    func : str
+        ``"module:function"``, imported when the stage runs.
+    inputs : tuple of str
+        Artifact names it reads; each is written by exactly one upstream node.
+    outputs : tuple of str
+        Artifact names it writes. The first is the stage's file in the Makefile
+        (see :func:`make_file`).
+    params : tuple of str
+        Config keys its own computation reads: a section (``"sample"``) or a
+        dotted key (``"simulate.max_failed_share"``). Its lineage is these and
+        the params of every upstream node.
+    code : tuple of str
+        Source globs relative to ``pipeline/``; its code digest covers these
+        and the code of every upstream node.
+    section : str or None
+        Config section passed to the function (None: the node's name).
+    resources : tuple of str
+        Extra keyword arguments the runner passes: ``"store"`` (the simulate
+        stage's checkpoint :class:`~pipeline.artifacts.BatchStore`),
+        ``"manifest"`` (the run's manifest dict).
+    """
+
+    name: str
+    func: str
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    params: tuple[str, ...]
+    code: tuple[str, ...]
+    section: str | None = None
+    resources: tuple[str, ...] = ()
+
+    @property
+    def section_name(self) -> str:
+        """The config section the function receives."""
+        return self.section or self.name
+
+
+_MODEL_CODE = "model/**/*.py"  # the full model, pure functions (incl. the ride package)
+
+#: The stages in run order (a topological order: every input is written by an earlier node).
+GRAPH: tuple[Node, ...] = (
+    Node("sample", "pipeline.stages.sample:run",
+         inputs=(), outputs=("samples.parquet",),
+         params=("design_space", "sample", "model.parameters"),  # L2 of each design needs Table A1
+         code=("stages/sample.py", "model/study.py", "model/kinematics.py", "model/parameters.py")),
+    Node("simulate", "pipeline.stages.simulate:run",
+         inputs=("samples.parquet",), outputs=("simulations.parquet", "responses.parquet"),
+         params=("model", "study", "simulate.max_failed_share"),  # n_jobs, batch_size: same results
+         code=("stages/simulate.py", _MODEL_CODE), resources=("store",)),
+    Node("fit", "pipeline.stages.fit:run",
+         inputs=("responses.parquet",), outputs=("validation.csv", "predictions.csv", "metamodels"),
+         params=("fit",), code=("stages/fit.py", "surrogates.py", "jsonable.py")),
+    Node("sensitivity", "pipeline.stages.sensitivity:run",
+         inputs=("metamodels",), outputs=("sobol.csv",),
+         params=("sensitivity",), code=("stages/sensitivity.py",)),
+    Node("optimize", "pipeline.stages.optimize:run",
+         inputs=("metamodels",), outputs=("pareto.csv", "optimum.json"),
+         params=("optimize",), code=("stages/optimize.py", "jsonable.py")),
+    Node("verify", "pipeline.stages.verify:run",
+         inputs=("pareto.csv", "optimum.json"), outputs=("verification.csv", "verification_conditions.csv"),
+         params=("verify",), code=("stages/verify.py",)),
+    Node("trajectories", "pipeline.stages.trajectories:run",
+         inputs=(), outputs=("trajectories.parquet", "static_curves.parquet", "trajectories.json"),
+         params=("model", "study", "trajectories"),  # Fig. 12 runs at the study amplitude
+         code=("stages/trajectories.py", "paper.py", "jsonable.py", _MODEL_CODE), section="trajectories"),
+    Node("report", "pipeline.stages.report:run",
+         inputs=("samples.parquet", "simulations.parquet", "responses.parquet", "validation.csv",
+                 "predictions.csv", "sobol.csv", "pareto.csv", "optimum.json", "verification.csv",
+                 "verification_conditions.csv", "trajectories.parquet", "static_curves.parquet",
+                 "trajectories.json"),
+         outputs=("report",), params=("report",),
+         code=("stages/report*.py", "paper.py", "templates/*"),
+         resources=("manifest",)),
+)
+
+#: The file that stands for a folder artifact in the Makefile (make cannot date a folder).
+FOLDER_FILES = {"metamodels": "metamodels/selection.json", "report": "report/report.html"}
+
+
+def stage_names() -> tuple[str, ...]:
+    """Stage names in run order."""
+    return tuple(n.name for n in GRAPH)
+
+
+def node(name: str) -> Node:
+    """The node of stage ``name``; ValueError naming the stages when there is none."""
+    for n in GRAPH:
+        if n.name == name:
+            return n
+    raise ValueError(f"unknown stage {name!r}; stages: {', '.join(stage_names())}")
+
+
+def producers() -> dict[str, str]:
+    """Artifact name -> the stage that writes it."""
+    return {out: n.name for n in GRAPH for out in n.outputs}
+
+
+def producer(artifact: str) -> str | None:
+    """The stage that writes ``artifact`` (None for a name no stage writes)."""
+    return producers().get(artifact)
+
+
+def direct_upstream(name: str) -> tuple[str, ...]:
+    """The stages whose outputs stage ``name`` reads, in run order."""
+    made_by = producers()
+    wanted = {made_by[a] for a in node(name).inputs if a in made_by}
+    return tuple(s for s in stage_names() if s in wanted)
+
+
+def upstream(name: str) -> tuple[str, ...]:
+    """Stage ``name`` and every stage it depends on, in run order."""
+    todo, seen = [name], set()
+    while todo:
+        s = todo.pop()
+        if s not in seen:
+            seen.add(s)
+            todo.extend(direct_upstream(s))
+    return tuple(s for s in stage_names() if s in seen)
+
+
+def lineage_params(name: str) -> tuple[str, ...]:
+    """Config keys the outputs of stage ``name`` depend on (its own and its upstream stages')."""
+    keys = []
+    for s in upstream(name):
+        keys += [k for k in node(s).params if k not in keys]
+    return tuple(keys)
+
+
+def code_globs(name: str) -> tuple[str, ...]:
+    """Source globs (relative to ``pipeline/``) the outputs of stage ``name`` depend on."""
+    globs = []
+    for s in upstream(name):
+        globs += [g for g in node(s).code if g not in globs]
+    return tuple(globs)
+
+
+def make_file(artifact: str) -> str:
+    """The path (relative to the run folder) that stands for ``artifact`` in the Makefile."""
+    return FOLDER_FILES.get(artifact, artifact)
+
+
+def make_prerequisites(name: str) -> tuple[str, ...]:
+    """Run-folder files the Makefile target of stage ``name`` depends on: the stamp file
+    (:func:`make_file` of the first output) of each stage whose outputs it reads."""
+    return tuple(make_file(node(s).outputs[0]) for s in direct_upstream(name))
