@@ -1,230 +1,22 @@
-"""Figures of the report stage: the paper's Figs. 7-15 and the Pareto front.
+"""Figures of the surrogate study: the paper's Figs. 13-15 and the Pareto front.
 
 Every function returns a :class:`matplotlib.figure.Figure` built without
 pyplot's global state (so nothing needs closing and no display is touched);
-the runner saves it as PNG. Figure numbers are the paper's. Where the paper
-reports a number, the figure shows it next to ours.
-
-The model figures (7, 8, 10, 11, 12) take precomputed curves and trajectories
-(see :func:`model_runs`), so the report runs each trajectory once.
+the report stage saves it as PNG. Figure numbers are the paper's. Where the
+paper reports a number (:mod:`pipeline.paper`), the figure shows it next to
+ours. The baseline's figures (7-12) are in :mod:`.report_model_figures`.
 """
 from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..model.characteristics import static_curves
-from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES
-from ..model.ride import steady_trajectory
+from .. import paper
+from ..model.parameters import DESIGN_VARIABLES
+from .report_tables import OBJECTIVES, objective, role
 
-# Paper values shown in the figures (MODEL.md section 8).
-PAPER_RMS_3HZ = {20.0: 36.981, 120.0: 38.856}  # Fig. 12 [m/s^2]
-PAPER_PEAK_ACC = 76.0  # Fig. 12, "approximately 76" [m/s^2]
-PAPER_PEAK_SIDE_FORCE = 40e3  # Fig. 11, "approached 40 kN" [N]
-PAPER_SHARES = {  # Fig. 13, sensitivity shares [%] for f1 / f2
-    "f1": {"L1": 31.8, "Dz": 25.8, "n": 21.2, "Dd": 10.7, "L3": 10.4},
-    "f2": {"L1": 43.1, "Dz": 13.9, "n": 11.7, "Dd": 1.3, "L3": 30.0},
-}
-PAPER_IMPROVEMENT = {"f1": -53.3, "f2": -81.4}  # Fig. 15 [%]
-PAPER_R2 = {"f1": 0.9429, "f2": 0.9998}  # Fig. 14 (RBF)
-
-FIG_TEMPERATURES_C = (20.0, 120.0)  # the two temperatures of the paper's Figs. 7, 8, 11, 12
-FIG_FREQUENCY_HZ = 3.0  # Fig. 12's road frequency
-TEMP_COLORS = {20.0: "tab:blue", 120.0: "tab:red"}
-EOS_STYLE = {  # label, colour, line style of each equation of state in Fig. 7
-    "ideal_isothermal": ("ideal gas, isothermal (K = 1.0)", "tab:gray", "--"),
-    "ideal_adiabatic": ("ideal gas, adiabatic (K = 1.4)", "tab:orange", "-."),
-    "bb": ("Beattie-Bridgeman (paper)", "tab:blue", "-"),
-    "reference": ("reference EOS, Span 2000 (ours)", "black", ":"),
-}
-OBJECTIVE_LABELS = {"f1": r"$f_1 = \mu_{RMS} + 3\sigma_{RMS}$ [m/s$^2$]", "f2": r"$f_2 = \max|F_{cs}|$ [N]"}
 VARIABLE_LABELS = {"L1": "L1 [m]", "L3": "L3 [m]", "Dz": "Dz [mm]", "Dd": "Dd [mm]", "n": "n [-]", "L2": "L2 [m]"}
 VARIABLE_SCALE = {"L1": 1.0, "L3": 1.0, "Dz": 1e3, "Dd": 1e3, "n": 1.0, "L2": 1.0}  # to the label's unit
-KN = 1e-3  # N -> kN
-MPA = 1e-6  # Pa -> MPa
-
-
-def _temp_label(T):
-    return f"{T:g} °C"
-
-
-def model_runs(cfg, ctx):
-    """Static curves and steady-state trajectories of the baseline for Figs. 7-12.
-
-    Returns
-    -------
-    dict
-        ``curves[T]`` (static_curves), ``sweep[T]`` (steady_trajectory at the
-        report's trajectory amplitude and frequency, Figs. 10-11) and
-        ``study[T]`` (at the study amplitude and 3 Hz, Fig. 12), for T in
-        :data:`FIG_TEMPERATURES_C`.
-    """
-    rep = cfg.report
-    runs = {"curves": {}, "sweep": {}, "study": {},
-            "sweep_amplitude": rep.trajectory_amplitude_m, "sweep_frequency": rep.trajectory_frequency_Hz,
-            "study_amplitude": cfg.study.amplitude_m, "study_frequency": FIG_FREQUENCY_HZ}
-    for T in FIG_TEMPERATURES_C:
-        runs["curves"][T] = static_curves(BASELINE_DESIGN, T, ctx.params, eos=ctx.eos)
-        runs["sweep"][T] = steady_trajectory(BASELINE_DESIGN, T, rep.trajectory_frequency_Hz,
-                                             rep.trajectory_amplitude_m, ctx.params, ctx.eos, ctx.ride)
-        runs["study"][T] = steady_trajectory(BASELINE_DESIGN, T, FIG_FREQUENCY_HZ, cfg.study.amplitude_m,
-                                             ctx.params, ctx.eos, ctx.ride)
-    return runs
-
-
-def _failed(ax, run):
-    ax.text(0.5, 0.5, f"simulation failed:\n{run['message']}", transform=ax.transAxes, ha="center", va="center",
-            wrap=True, color="tab:red")
-
-
-def _travel_limits(ax, params):
-    """Dotted vertical lines at full rebound and full jounce (one legend entry)."""
-    ax.axvline(params.L_RE, color="0.55", lw=0.9, ls=":",
-               label=f"travel limits ({params.L_RE:g} / +{params.L_JA:g} m)")
-    ax.axvline(params.L_JA, color="0.55", lw=0.9, ls=":")
-
-
-# ---------------------------------------------------------------------------
-# Model figures (Figs. 7, 8, 10, 11, 12).
-
-def fig07_gas_pressure(runs, params):
-    """Gas pressure vs wheel travel for the four equations of state, at 20 and 120 degC."""
-    fig = Figure(figsize=(11, 4.3), layout="constrained")
-    axes = fig.subplots(1, 2, sharey=True)
-    for ax, T in zip(axes, FIG_TEMPERATURES_C):
-        c = runs["curves"][T]
-        for eos, (label, color, ls) in EOS_STYLE.items():
-            ax.plot(c["w"], c["gas_pressure"][eos] * MPA, color=color, ls=ls, lw=1.6, label=label)
-        j = np.argmin(np.abs(c["w"] - params.L_JA))
-        bb, ref = c["gas_pressure"]["bb"][j], c["gas_pressure"]["reference"][j]
-        _travel_limits(ax, params)
-        ax.set_title(f"T = {_temp_label(T)}: at full jounce Beattie-Bridgeman is {100 * (bb - ref) / ref:+.1f} % "
-                     "off the reference", fontsize=10)
-        ax.set_xlabel("wheel travel w from static [m] (jounce +)")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("gas pressure [MPa]")
-    axes[0].legend(loc="upper left", fontsize=8.5)
-    fig.suptitle("Fig. 7: gas-chamber pressure vs wheel travel by equation of state (baseline design)")
-    return fig
-
-
-def fig08_wheel_force(runs, params):
-    """Static wheel spring force vs wheel travel at 20 and 120 degC."""
-    fig = Figure(figsize=(7.5, 4.6), layout="constrained")
-    ax = fig.subplots()
-    for T in FIG_TEMPERATURES_C:
-        c = runs["curves"][T]
-        ax.plot(c["w"], c["wheel_force"] * KN, color=TEMP_COLORS[T], lw=1.8, label=f"T = {_temp_label(T)}")
-    ax.axhline(params.N * KN, color="0.3", lw=0.8, ls="--", label=f"static load N = {params.N * KN:.1f} kN")
-    hot, cold = runs["curves"][FIG_TEMPERATURES_C[1]], runs["curves"][FIG_TEMPERATURES_C[0]]
-    j = np.argmin(np.abs(cold["w"] - params.L_JA))
-    ax.annotate(f"at full jounce {_temp_label(FIG_TEMPERATURES_C[1])} is "
-                f"{100 * (hot['wheel_force'][j] / cold['wheel_force'][j] - 1):+.1f} % vs "
-                f"{_temp_label(FIG_TEMPERATURES_C[0])} (paper: steeper at 120 °C)\ncharge rule: '{params.charge}'",
-                (0.03, 0.55), xycoords="axes fraction", fontsize=9)
-    _travel_limits(ax, params)
-    ax.set_xlabel("wheel travel w from static [m] (jounce +)")
-    ax.set_ylabel("static wheel spring force $F_{wk}$ [kN]")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper left")
-    ax.set_title("Fig. 8: static wheel force vs travel, Beattie-Bridgeman gas (baseline)", fontsize=11)
-    return fig
-
-
-def stop_note(run, params):
-    """'rides the jounce stop by 33 mm' or 'stays inside its travel' for a ride result."""
-    pen = run.get("stop_penetration") or 0.0
-    if not pen > 0:
-        return "stays inside its travel"
-    stops = [name for name, hit in (("jounce", run["travel_max"] > params.L_JA),
-                                    ("rebound", run["travel_min"] < params.L_RE)) if hit]
-    return f"rides the {' and '.join(stops)} stop{'s' if len(stops) > 1 else ''} by up to {pen * 1e3:.0f} mm"
-
-
-def fig10_damping_force(runs, params):
-    """Damping force at the piston and at the wheel vs wheel travel along the sinusoid (20 degC)."""
-    T = FIG_TEMPERATURES_C[0]
-    run = runs["sweep"][T]
-    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
-    ax = fig.subplots()
-    if run["history"] is None:
-        _failed(ax, run)
-    else:
-        h = run["history"]
-        F_c = h["damper_force"]
-        F_wc = F_c * h["motion_ratio"]
-        ax.plot(h["w"], F_c * KN, color="tab:blue", lw=1.4,
-                label=f"$F_c$ at the piston (peak {np.max(np.abs(F_c)) * KN:.1f} kN)")
-        ax.plot(h["w"], F_wc * KN, color="tab:orange", lw=1.4,
-                label=f"$F_{{wc}} = F_c G$ at the wheel (peak {np.max(np.abs(F_wc)) * KN:.1f} kN)")
-        ax.annotate("compression (check valve open): $F_c$ > 0\nrebound (orifices only): $F_c$ < 0\n"
-                    f"baseline {stop_note(run, params)}", (0.02, 0.03), xycoords="axes fraction", fontsize=8.5)
-    ax.axhline(0.0, color="0.5", lw=0.6)
-    _travel_limits(ax, params)
-    ax.legend(loc="upper left", fontsize=9)
-    ax.set_xlabel("wheel travel w from static [m] (jounce +)")
-    ax.set_ylabel("damping force [kN]")
-    ax.grid(alpha=0.3)
-    ax.set_title(f"Fig. 10: damping force vs travel, sinusoid {runs['sweep_amplitude']:g} m, "
-                 f"{runs['sweep_frequency']:g} Hz, {_temp_label(T)} (baseline)", fontsize=10.5)
-    return fig
-
-
-def fig11_side_force(runs, params):
-    """Side force on the cylinder wall vs wheel travel along the sinusoid at 20 and 120 degC."""
-    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
-    ax = fig.subplots()
-    for T, lw, ls in zip(FIG_TEMPERATURES_C, (2.4, 1.1), ("-", "--")):
-        run = runs["sweep"][T]
-        if run["history"] is None:
-            ax.plot([], [], color=TEMP_COLORS[T], label=f"T = {_temp_label(T)}: failed ({run['message']})")
-            continue
-        h = run["history"]
-        ax.plot(h["w"], h["side_force"] * KN, color=TEMP_COLORS[T], lw=lw, ls=ls,
-                label=f"T = {_temp_label(T)}: peak |$F_{{cs}}$| {run['max_side_force'] * KN:.1f} kN, "
-                      f"{stop_note(run, params)}")
-    for sign in (1, -1):
-        ax.axhline(sign * PAPER_PEAK_SIDE_FORCE * KN, color="0.3", ls="-.", lw=0.9,
-                   label="paper: peak approaching 40 kN" if sign == 1 else None)
-    ax.axhline(0.0, color="0.5", lw=0.6)
-    _travel_limits(ax, params)
-    ax.set_xlabel("wheel travel w from static [m] (jounce +)")
-    ax.set_ylabel("side force $F_{cs}$ [kN]")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower center", fontsize=8.5)
-    ymax = max(abs(v) for v in ax.get_ylim())
-    ax.set_ylim(-1.55 * ymax, 1.1 * ymax)
-    ax.set_title(f"Fig. 11: side force vs travel, sinusoid {runs['sweep_amplitude']:g} m, "
-                 f"{runs['sweep_frequency']:g} Hz (baseline)", fontsize=11)
-    return fig
-
-
-def fig12_acceleration(runs):
-    """Body acceleration vs time with its RMS at 20 and 120 degC (study amplitude, 3 Hz)."""
-    fig = Figure(figsize=(11, 4.3), layout="constrained")
-    axes = fig.subplots(1, 2, sharey=True)
-    for ax, T in zip(axes, FIG_TEMPERATURES_C):
-        run = runs["study"][T]
-        if run["history"] is None:
-            _failed(ax, run)
-        else:
-            h = run["history"]
-            ax.plot(h["t"], h["acc"], color=TEMP_COLORS[T], lw=1.2,
-                    label=f"acceleration (peak {run['peak_acceleration']:.2f} m/s$^2$)")
-            ax.axhline(run["rms_acceleration"], color="black", lw=1.5,
-                       label=f"RMS = {run['rms_acceleration']:.3f} m/s$^2$")
-            ax.axhline(-run["rms_acceleration"], color="black", lw=0.8, ls=":")
-            lo, hi = np.min(h["acc"]), np.max(h["acc"])
-            ax.set_ylim(lo - 0.05 * (hi - lo), hi + 0.4 * (hi - lo))
-        ax.set_title(f"T = {_temp_label(T)} (paper: RMS {PAPER_RMS_3HZ[T]:.3f}, peak ≈ {PAPER_PEAK_ACC:.0f} m/s$^2$)",
-                     fontsize=10)
-        ax.set_xlabel("time t in the steady-state window [s]")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8.5, ncols=2)
-    axes[0].set_ylabel("body acceleration $\\ddot{x}_s$ [m/s$^2$]")
-    fig.suptitle(f"Fig. 12: body acceleration and its RMS, baseline, sinusoid {runs['study_amplitude']:g} m, "
-                 f"{runs['study_frequency']:g} Hz")
-    return fig
 
 
 # ---------------------------------------------------------------------------
@@ -236,11 +28,11 @@ def fig13_sobol(sobol):
     fig = Figure(figsize=(11, 7.5), layout="constrained")
     axes = fig.subplots(2, 2, sharex=True)
     x = np.arange(len(variables))
-    for col, resp in enumerate(("f1", "f2")):
+    for col, resp in enumerate(paper.SOBOL_SHARES):
         d = sobol[sobol["response"] == resp].set_index("variable").reindex(variables)
         ax = axes[0, col]
         ours = d["share_percent"].to_numpy(float)
-        paper = np.array([PAPER_SHARES[resp][v] for v in variables])
+        theirs = np.array([paper.SOBOL_SHARES[resp][v] for v in variables])
         # Interval of the share: the total index's CI over the same sum of point estimates (the
         # sum's own uncertainty is left out).
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -249,14 +41,14 @@ def fig13_sobol(sobol):
                                          np.clip(d["total_high"] - d["total"], 0, None) * scale]))
         ax.bar(x - 0.2, ours, 0.4, color="tab:blue", label="ours (error bar: CI of $S_{Ti}$, scaled)")
         ax.errorbar(x - 0.2, ours, yerr=s_err, fmt="none", ecolor="black", capsize=3, lw=1)
-        b2 = ax.bar(x + 0.2, paper, 0.4, color="0.7", label="paper (Fig. 13)")
+        b2 = ax.bar(x + 0.2, theirs, 0.4, color="0.7", label=f"paper ({paper.SOBOL_SOURCE})")
         for xi, v, top in zip(x - 0.2, ours, np.nan_to_num(ours) + s_err[1]):
             ax.annotate(fmt_share(v), (xi, top), xytext=(0, 2), textcoords="offset points", ha="center",
                         va="bottom", fontsize=8)
         ax.bar_label(b2, fmt="%.1f", fontsize=8)
         ax.set_ylabel("share of sensitivity [%]")
         ax.set_title(f"{resp}: shares", fontsize=10)
-        ax.set_ylim(0, max(np.nanmax(np.nan_to_num(ours) + s_err[1]), paper.max()) * 1.2)
+        ax.set_ylim(0, max(np.nanmax(np.nan_to_num(ours) + s_err[1]), theirs.max()) * 1.2)
         ax.legend(fontsize=8.5)
         ax.grid(axis="y", alpha=0.3)
 
@@ -280,7 +72,7 @@ def fig13_sobol(sobol):
         ax.set_xticks(x, variables)
         ax.set_xlabel("design variable")
     fig.suptitle("Fig. 13: Sobol sensitivity of f1 (acceleration robustness) and f2 (peak side force)\n"
-                 "paper: L1 31.8/43.1, Dz 25.8/13.9, n 21.2/11.7, Dd 10.7/1.3, L3 10.4/30.0 %")
+                 f"paper: {paper.shares_text()}")
     return fig
 
 
@@ -300,7 +92,7 @@ def fig14_metamodel(validation, predictions):
     chosen = selected_models(validation)
     fig = Figure(figsize=(11, 4.8), layout="constrained")
     axes = fig.subplots(1, 2)
-    for ax, resp in zip(axes, ("f1", "f2")):
+    for ax, resp in zip(axes, (o.name for o in OBJECTIVES)):
         model = chosen.get(resp)
         p = predictions[(predictions["response"] == resp) & (predictions["model"] == model)]
         v = validation[(validation["response"] == resp) & (validation["model"] == model)
@@ -317,62 +109,61 @@ def fig14_metamodel(validation, predictions):
             lo, hi = both.min(), both.max()
             pad = 0.05 * (hi - lo or 1.0)
             ax.plot([lo - pad, hi + pad], [lo - pad, hi + pad], color="black", lw=0.9, ls="--", label="y = x")
-        ax.set_xlabel(f"actual (full model) {OBJECTIVE_LABELS[resp]}")
+        ax.set_xlabel(f"actual (full model) {objective(resp).tex}")
         ax.set_ylabel("predicted (metamodel)")
-        ax.set_title(f"{resp}: {model} (paper: RBF, $R^2$ = {PAPER_R2[resp]})", fontsize=10)
+        ax.set_title(f"{resp}: {model} (paper: {paper.METAMODEL_NAME}, $R^2$ = {paper.R2[resp].value})", fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left", fontsize=8.5)
     fig.suptitle("Fig. 14: metamodel predicted vs actual on the held-out test points")
     return fig
 
 
-def _role(verification, role):
-    r = verification[verification["role"] == role]
-    return r.iloc[0] if len(r) else None
-
-
 def fig15_improvement(verification):
     """Baseline vs optimum objectives (full model, log axis) with the improvement in percent."""
-    base, opt = _role(verification, "baseline"), _role(verification, "optimum")
+    base, opt = role(verification, "baseline"), role(verification, "optimum")
+    names = tuple(paper.IMPROVEMENT)  # the paper's two objectives
     fig = Figure(figsize=(8, 5), layout="constrained")
     ax = fig.subplots()
-    x = np.arange(2)
-    bv = np.array([base["f1"], base["f2"]], dtype=float)
-    ov = np.array([opt["f1"], opt["f2"]], dtype=float)
+    x = np.arange(len(names))
+    bv = np.array([base[r] for r in names], dtype=float)
+    ov = np.array([opt[r] for r in names], dtype=float)
     b1 = ax.bar(x - 0.18, bv, 0.36, color="0.6", label="baseline (full model)")
     b2 = ax.bar(x + 0.18, ov, 0.36, color="tab:blue", label="optimum (full model)")
     ax.bar_label(b1, labels=[f"{v:.4g}" for v in bv], fontsize=9)
     ax.bar_label(b2, labels=[f"{v:.4g}" for v in ov], fontsize=9)
     ax.set_yscale("log")
-    ax.set_ylabel("objective value (f1 [m/s$^2$], f2 [N]), log scale")
-    ax.set_xticks(x, [r"$f_1 = \mu_{RMS} + 3\sigma_{RMS}$", r"$f_2 = \max|F_{cs}|$"])
-    ax.set_xlim(-0.6, 1.6)
-    finite = np.concatenate([bv, ov])
-    finite = finite[np.isfinite(finite) & (finite > 0)]
-    if len(finite):
-        ax.set_ylim(finite.min() / 3, finite.max() * 6)
+    units = ", ".join(f"{r} [{objective(r).unit.replace('^2', '$^2$')}]" for r in names)
+    ax.set_ylabel(f"objective value ({units}), log scale")
+    ax.set_xticks(x, [objective(r).tex for r in names])
+    ax.set_xlim(-0.6, len(names) - 0.4)
+    positive = np.concatenate([bv, ov])
+    positive = positive[np.isfinite(positive) & (positive > 0)]
+    if len(positive):
+        ax.set_ylim(positive.min() / 3, positive.max() * 6)
     ax2 = ax.twinx()
     # The verify stage's improvement is positive for better; the paper writes a reduction as negative.
-    imp = -np.array([opt["improvement_f1_percent"], opt["improvement_f2_percent"]], dtype=float)
-    paper = np.array([PAPER_IMPROVEMENT["f1"], PAPER_IMPROVEMENT["f2"]])
+    imp = -np.array([opt[f"improvement_{r}_percent"] for r in names], dtype=float)
+    theirs = np.array([paper.IMPROVEMENT[r].value for r in names])
+    theirs_text = " / ".join(f"{v:g}" for v in theirs)
     ax2.plot(x - 0.06, imp, "o", color="tab:red", ms=9, label="change, ours")
-    ax2.plot(x + 0.06, paper, "D", mfc="none", mec="black", ms=9, label="change, paper (-53.3 / -81.4 %)")
+    ax2.plot(x + 0.06, theirs, "D", mfc="none", mec="black", ms=9, label=f"change, paper ({theirs_text} %)")
     for xi, v in zip(x, imp):
         if np.isfinite(v):
             ax2.annotate(f"{v:+.1f} %", (xi - 0.06, v), xytext=(-9, 0), textcoords="offset points", va="center",
                          ha="right", color="tab:red", fontsize=10, fontweight="bold")
-    for xi, v in zip(x, paper):
+    for xi, v in zip(x, theirs):
         ax2.annotate(f"{v:+.1f} % (paper)", (xi + 0.06, v), xytext=(9, 0), textcoords="offset points",
                      va="center", fontsize=9)
     ax2.axhline(0.0, color="tab:red", lw=0.6, ls=":")
-    vals = np.concatenate([imp[np.isfinite(imp)], paper, [0.0]])
+    vals = np.concatenate([imp[np.isfinite(imp)], theirs, [0.0]])
     span = vals.max() - vals.min() or 1.0
     ax2.set_ylim(vals.min() - 0.15 * span, vals.max() + 0.25 * span)
     ax2.set_ylabel("change (optimum - baseline) / baseline [%]", color="tab:red")
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, loc="upper left", fontsize=8.5)
-    ax.set_title("Fig. 15: baseline vs optimum on the full model (paper: f1 -53.3 %, f2 -81.4 %)", fontsize=10.5)
+    changes = ", ".join(f"{r} {paper.IMPROVEMENT[r].value:g} %" for r in names)
+    ax.set_title(f"Fig. 15: baseline vs optimum on the full model (paper: {changes})", fontsize=10.5)
     return fig
 
 
@@ -396,7 +187,7 @@ def pareto_front(pareto, verification, optimum):
         if (~ok).any():
             ax.scatter(ver.loc[~ok, "f1"], ver.loc[~ok, "f2"], s=30, marker="x", color="tab:red",
                        label=f"front verified, full model, infeasible ({int((~ok).sum())})")
-    base, opt, pap = (_role(verification, r) for r in ("baseline", "optimum", "paper_optimum"))
+    base, opt, pap = (role(verification, r) for r in ("baseline", "optimum", "paper_optimum"))
     if base is not None:
         ax.scatter([base["f1"]], [base["f2"]], s=110, marker="s", color="0.4", edgecolor="black", zorder=5,
                    label=f"baseline, full model ({base['f1']:.3g}, {base['f2']:.4g} N)")
@@ -408,8 +199,8 @@ def pareto_front(pareto, verification, optimum):
     if pap is not None and np.isfinite(pap["f1"]):
         ax.scatter([pap["f1"]], [pap["f2"]], s=80, marker="D", color="tab:purple", edgecolor="black", zorder=5,
                    label=f"paper's optimum on our model ({pap['f1']:.3g}, {pap['f2']:.4g} N)")
-    ax.set_xlabel(OBJECTIVE_LABELS["f1"])
-    ax.set_ylabel(OBJECTIVE_LABELS["f2"])
+    ax.set_xlabel(objective("f1").tex)
+    ax.set_ylabel(objective("f2").tex)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     ax.set_title(f"Pareto front of f1 and f2 (selection: {optimum.get('selection', '?')})", fontsize=11)

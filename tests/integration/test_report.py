@@ -1,5 +1,6 @@
 """The report stage on the smoke run (real pipeline, every stage): figures, the HTML
-opened in headless Chromium, and the comparison with the paper's numbers."""
+opened in headless Chromium, and the comparison with the paper's numbers; its
+failure table on the failures of a subset of the paper-a020 study."""
 import html
 import json
 import re
@@ -17,6 +18,11 @@ FIGURES = ("fig07_gas_pressure.png", "fig08_wheel_force.png", "fig10_damping_for
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 MIN_PNG_BYTES = 10_000
 MIN_TABLES = 8  # timings, per condition, validation, Sobol, Table 1, Table 2, verified designs, comparison
+ROOT = Path(__file__).resolve().parents[2]
+A020_CONFIG = ROOT / "configs" / "paper-a020.yaml"
+# 40 designs of the A = 0.2 m study: 28 of their 360 simulations fail, 26 with the arm vertical, 2 with no
+# periodic state (a subset with both causes; sample + simulate take about 15 s).
+A020_SUBSET = ("sample.n_samples=40", "sample.seed=1", "simulate.progress=false")
 
 # Each number the paper reports (MODEL.md section 8): a word of the row's quantity and the value.
 PAPER_VALUES = [
@@ -156,3 +162,48 @@ def test_comparison_numbers_match_the_run(smoke_run, report_dir):
     # The baseline's L2 from the equilibrium formula is the paper's 0.12991 m (MODEL.md section 8).
     row = comp.filter(like="crank length L2", axis=0).iloc[0]
     assert row["ours"] == pytest.approx(0.12991, rel=1e-4)
+
+
+@pytest.fixture(scope="module")
+def a020_simulations(tmp_path_factory):
+    """simulations.parquet of the sample and simulate stages on a subset of configs/paper-a020.yaml."""
+    from pipeline.cli import main
+
+    data_dir = tmp_path_factory.mktemp("a020_data")
+    sets = [arg for item in (f"run.data_dir={data_dir}", *A020_SUBSET) for arg in ("--set", item)]
+    for stage in ("sample", "simulate"):
+        assert main([stage, "--config", str(A020_CONFIG), *sets]) == 0
+    return pd.read_parquet(data_dir / "paper-a020" / "simulations.parquet")
+
+
+def test_failure_table_has_one_row_per_cause(a020_simulations):
+    from pipeline.model.ride import STATUS_MESSAGES
+    from pipeline.stages.report_tables import failures_by_cause
+
+    sims = a020_simulations
+    failed = sims[sims["status"] != "ok"]
+    # The messages name the forcing period a run failed in, so they cannot be the key.
+    assert failed["message"].nunique() > 2
+    table = failures_by_cause(sims)
+    assert list(table.columns) == ["cause", "what happened", "failed simulations", "designs"]
+    assert sorted(table["cause"]) == ["arm_vertical", "no_periodic"]
+    assert table["failed simulations"].sum() == len(failed)
+    for _, row in table.iterrows():
+        # Read independently of the status code: the messages that begin with the cause's sentence.
+        text = row["what happened"]
+        assert text in STATUS_MESSAGES.values()
+        hit = failed[failed["message"].str.startswith(text)]
+        assert row["failed simulations"] == len(hit)
+        assert row["designs"] == hit["sample_id"].nunique()
+
+
+def test_html_escapes_what_it_shows():
+    from pipeline.stages.report import environment
+    from pipeline.stages.report_format import table_view
+
+    view = table_view(pd.DataFrame({"a <b>": ["x & <i>y</i>"]}), caption="<script>")
+    page = environment(html=True).get_template("blocks.html.j2").module.table(view)
+    assert "<script>" not in page and "<i>" not in page
+    assert "&lt;script&gt;" in page and "x &amp; &lt;i&gt;y&lt;/i&gt;" in page
+    text = environment(html=False).get_template("blocks.md.j2").module.table(view)
+    assert "| x & <i>y</i> |" in text

@@ -1,0 +1,159 @@
+"""Tables of the report, read from the run's artifacts (nothing is computed anew)."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .. import paper
+from ..graph import stage_names
+from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES
+from ..model.ride import STATUS_MESSAGES
+from ..model.study import OBJECTIVES, crank_length_of
+
+ROLES = ("optimum", "baseline", "paper_optimum")  # the verified designs other than the front
+VARIABLE_UNITS = {"L1": "m", "L3": "m", "Dz": "m", "Dd": "m", "n": "-", "L2": "m"}
+# Failures that are not a kernel status (rejected before the integration), by reason.
+REASON_TEXT = {"invalid_design": "the linkage cannot represent the design (rejected before the integration)"}
+
+
+def objective(name):
+    """The study's objective ``name`` ("f1", "f2"): ``.name``, ``.unit``, ``.label``, ``.tex``."""
+    return next(o for o in OBJECTIVES if o.name == name)
+
+
+def role(verification, name):
+    """The verification row of a role ("optimum", "baseline", "paper_optimum"), or None."""
+    r = verification[verification["role"] == name]
+    return r.iloc[0] if len(r) else None
+
+
+def timings_table(manifest):
+    """Wall time per recorded stage, in the graph's order, and their total."""
+    t = manifest.get("timings", {})
+    order = list(stage_names())
+    names = [s for s in order if s in t] + [s for s in t if s not in order]
+    rows = [{"stage": s, "wall time [s]": float(t[s])} for s in names]
+    rows.append({"stage": "total (recorded stages)", "wall time [s]": float(sum(t[s] for s in names))})
+    return pd.DataFrame(rows)
+
+
+def reason_text(code, reason):
+    """A sentence for a failure cause: the model's status message, else :data:`REASON_TEXT`."""
+    return STATUS_MESSAGES.get(int(code)) or REASON_TEXT.get(reason, reason)
+
+
+def failures_by_cause(simulations):
+    """Failed simulations grouped by their status code: one row per cause.
+
+    Parameters
+    ----------
+    simulations : DataFrame
+        ``simulations.parquet``: ``sample_id``, ``status_code`` (0 = ok) and
+        ``reason`` (the code's name in lower case).
+
+    Returns
+    -------
+    DataFrame
+        ``cause``, ``what happened``, ``failed simulations``, ``designs``,
+        most frequent cause first.
+    """
+    bad = simulations[simulations["status_code"] != 0]
+    by = (bad.groupby(["status_code", "reason"]).agg(n=("sample_id", "size"), designs=("sample_id", "nunique"))
+          .reset_index().sort_values(["n", "status_code"], ascending=[False, True]))
+    return pd.DataFrame({"cause": by["reason"].astype(str),
+                         "what happened": [reason_text(c, r) for c, r in zip(by["status_code"], by["reason"])],
+                         "failed simulations": by["n"].astype(np.int64),
+                         "designs": by["designs"].astype(np.int64)}).reset_index(drop=True)
+
+
+def conditions_table(simulations):
+    """Simulations, failures, stop contacts and RMS per condition."""
+    cond = (simulations.assign(failed=simulations["status"] != "ok",
+                               stop=simulations["stop_penetration"].fillna(0.0) > 0)
+            .groupby(["temperature_C", "frequency_Hz", "amplitude_m"])
+            .agg(simulations=("failed", "size"), failed=("failed", "sum"), on_a_stop=("stop", "sum"),
+                 rms_median=("rms_acceleration", "median"), rms_max=("rms_acceleration", "max"))
+            .reset_index())
+    cond.columns = ["T [degC]", "f [Hz]", "A [m]", "simulations", "failed", "riding a stop",
+                    "median RMS [m/s^2]", "max RMS [m/s^2]"]
+    return cond
+
+
+def optimum_table(optimum, params):
+    """Table 1 of the paper: variable, initial (baseline), optimal, change in %, paper's optimum."""
+    rows = []
+    base_L2 = float(crank_length_of(BASELINE_DESIGN, params)[0])
+    paper_L2 = float(crank_length_of(paper.OPTIMUM_DESIGN, params)[0])
+    for k in (*DESIGN_VARIABLES, "L2"):
+        init = base_L2 if k == "L2" else BASELINE_DESIGN[k]
+        opt = optimum["L2"] if k == "L2" else optimum["design"][k]
+        opt = np.nan if opt is None else opt
+        theirs = paper_L2 if k == "L2" else paper.OPTIMUM_DESIGN[k]
+        rows.append({"variable": f"{k} [{VARIABLE_UNITS[k]}]", "initial (baseline)": init,
+                     "optimal (ours)": opt, "change [%]": (opt - init) / init * 100.0,
+                     f"paper's optimum ({paper.OPTIMUM_SOURCE})": theirs,
+                     "paper's change [%]": (theirs - init) / init * 100.0})
+    return pd.DataFrame(rows, dtype=object)  # object: n stays an integer
+
+
+def verification_table(verification):
+    """Table 2 of the paper: objective, metamodel prediction, full model, relative error."""
+    opt = role(verification, "optimum")
+    items = [(o.name, f"{o.label} [{o.unit}]") for o in OBJECTIVES]
+    items.append(("max_rms", "max RMS over the conditions [m/s^2]"))
+    rows = []
+    for r, label in items:
+        t2_pred, t2 = paper.TABLE2.get(f"{r}_pred"), paper.TABLE2.get(r)
+        rows.append({"objective": label, "metamodel predicted": opt[f"{r}_pred"], "verification (full model)": opt[r],
+                     "relative error [%]": 100.0 * opt[f"rel_error_{r}"] if f"rel_error_{r}" in opt else np.nan,
+                     "paper predicted": t2_pred.value if t2_pred else np.nan,
+                     "paper verified": t2.value if t2 else np.nan})
+    return pd.DataFrame(rows)
+
+
+def roles_table(verification):
+    """The verified designs other than the front: optimum, baseline, the paper's optimum."""
+    rows = []
+    for name in ROLES:
+        r = role(verification, name)
+        if r is None:
+            continue
+        rows.append({"design": name.replace("_", " "), "L2 [m]": r["L2"], "f1 [m/s^2]": r["f1"], "f2 [N]": r["f2"],
+                     "max RMS [m/s^2]": r["max_rms"], "feasible": bool(r["feasible"]),
+                     "f1 change [%]": -r["improvement_f1_percent"], "f2 change [%]": -r["improvement_f2_percent"],
+                     "status": r["status"] if r["status"] == "ok" else f"{r['status']}: {r['message']}"})
+    return pd.DataFrame(rows)
+
+
+def selected_test_row(validation, response):
+    """The test-split row of the selected metamodel of ``response``, or None."""
+    v = validation[(validation["response"] == response) & validation["selected"].astype(bool)
+                   & (validation["split"] == "test")]
+    return v.iloc[0] if len(v) else None
+
+
+def selected_note(validation, response):
+    """'our rbf fitted to 32 designs, tested on 8'."""
+    v = selected_test_row(validation, response)
+    if v is None:
+        return "no selected metamodel"
+    return f"our {v['model']} fitted to {int(v['n_train'])} designs, tested on {int(v['n_eval'])}"
+
+
+def conditions_note(conditions):
+    """'9 conditions (T 20/70/120 degC x f 1/2/3 Hz) at A = 0.05 m'."""
+    T = sorted({c.temperature_C for c in conditions})
+    f = sorted({c.frequency_Hz for c in conditions})
+    return (f"{len(conditions)} conditions (T {'/'.join(f'{t:g}' for t in T)} degC x "
+            f"f {'/'.join(f'{x:g}' for x in f)} Hz) at A = {conditions[0].amplitude_m:g} m")
+
+
+def stop_contacts(conditions, name, params):
+    """Conditions in which a verified design rides a stop, as text (empty when none)."""
+    c = conditions[(conditions["role"] == name) & (conditions["stop_penetration"].fillna(0.0) > 0)]
+    parts = []
+    for _, r in c.iterrows():
+        stop = "jounce" if r["travel_max"] > params.L_JA else "rebound"
+        parts.append(f"{r['temperature_C']:g} degC/{r['frequency_Hz']:g} Hz ({stop}, "
+                     f"{r['stop_penetration'] * 1e3:.0f} mm)")
+    return ", ".join(parts)
