@@ -8,6 +8,8 @@ is assembled from the ``register_jitable`` functions of the model's modules
 """
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from numba import njit
 
@@ -23,7 +25,7 @@ from .integrator import Integrator
 from .results import ARM_VERTICAL, GAS_TABLE, GAS_VOLUME, OK, ROD_OPEN
 
 
-@njit(cache=True)
+@njit  # not cached itself: it is compiled into the cached kernels of ISU
 def isu_forces(t, xs, vs, p, tab_lnp):
     """Body acceleration and linkage forces at time t [s] for state (x_s [m], x_s' [m/s]).
 
@@ -81,5 +83,6 @@ def isu_forces(t, xs, vs, p, tab_lnp):
     return acc, F_cs, w, F_k, F_c, G, F_stop, OK
 
 
-#: The integrator of the ISU model.
-ISU = Integrator(isu_forces)
+#: The integrator of the ISU model, cached on disk under the hash of the modules of the law.
+ISU = Integrator(isu_forces, sources=(_kin, _gas, _damper, _linkage, sys.modules[__name__],
+                                      sys.modules[__package__ + ".columns"], sys.modules[__package__ + ".results"]))
