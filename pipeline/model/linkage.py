@@ -1,5 +1,5 @@
 """Forces on the linkage: side force, rod force, wheel forces (Eqs. 19-21, 30, 33),
-and the elastic travel stops (MODEL.md section 6).
+and the travel stops (MODEL.md section 6).
 
 The axial piston force is ``F_P = F_k + F_c`` (gas spring plus damper). With
 friction coefficient mu on the cylinder wall (Eqs. 19-21)::
@@ -49,13 +49,39 @@ def wheel_force_tan3(F, G, tan3, mu):
 
 
 @register_jitable
-def stop_force(w, L_JA, L_RE, k_stop):
-    """Force of the elastic travel stops on the wheel [N] (MODEL.md section 6).
+def stop_ramp(u):
+    """Cubic step ``S(u) = u^2 (3 - 2u)`` on 0 <= u <= 1, 0 below and 1 above (MODEL.md section 6)."""
+    u = np.minimum(np.maximum(u, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
 
-    ``k_stop (w - L_JA)`` beyond full jounce (positive), ``k_stop (w - L_RE)``
-    beyond full rebound (negative: it holds the wheel to the arm), zero between.
+
+@register_jitable
+def stop_force(w, wd, L_JA, L_RE, k_stop, c_stop, d_stop):
+    """Force of the travel stops on the wheel [N] (MODEL.md section 6), scalars or arrays.
+
+    Elastic with a damping ramp (the IMPACT contact function): with the
+    penetration ``d = w - L_JA`` beyond full jounce, ``max(k_stop d + c_stop
+    S(d / d_stop) w', 0)`` (pushes down the travel, never pulls); with ``d =
+    L_RE - w`` beyond full rebound, ``min(-k_stop d + c_stop S(d / d_stop) w', 0)``
+    (holds the wheel to the arm); zero between. The damping grows from zero at
+    contact to ``c_stop`` at ``d_stop``, so the force has no jump at contact;
+    ``c_stop = 0`` is the lossless elastic stop.
+
+    Parameters
+    ----------
+    w, wd : float or ndarray
+        Wheel travel from static [m] (jounce positive) and its rate [m/s].
+    L_JA, L_RE : float
+        Travel to full jounce (> 0) and full rebound (< 0) [m].
+    k_stop, c_stop, d_stop : float
+        Stop stiffness [N/m], full damping [N s/m] and the penetration at
+        which the damping is full [m].
     """
-    return k_stop * (np.maximum(w - L_JA, 0.0) + np.minimum(w - L_RE, 0.0))
+    dj = np.maximum(w - L_JA, 0.0)
+    dr = np.maximum(L_RE - w, 0.0)
+    jounce = np.maximum(k_stop * dj + c_stop * stop_ramp(dj / d_stop) * wd, 0.0)
+    rebound = np.minimum(-k_stop * dr + c_stop * stop_ramp(dr / d_stop) * wd, 0.0)
+    return jounce + rebound
 
 
 @register_jitable

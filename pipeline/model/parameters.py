@@ -78,7 +78,12 @@ class ISUParameters:
     Cz, Cd : float
         Discharge coefficients of the damping orifices / check valve [-].
     k_stop : float
-        Stiffness of the elastic travel stops, acting at the wheel [N/m].
+        Stiffness of the travel stops, acting at the wheel [N/m] (MODEL.md section 6).
+    c_stop : float
+        Damping of the travel stops once the damping ramp is full [N s/m];
+        0 is the lossless stop of MODEL.md revision 3.
+    d_stop : float
+        Penetration over which the stops' damping ramps up from zero [m].
     charge : str
         Charge rule, one of :data:`CHARGE_CHOICES`.
     check_valve : str
@@ -108,6 +113,8 @@ class ISUParameters:
     Cz: float = 0.7
     Cd: float = 0.6
     k_stop: float = 1e7
+    c_stop: float = 7.5e4  # damping ratio ~0.22 of the sprung mass on the stop (MODEL.md section 6)
+    d_stop: float = 1e-3
     charge: str = "recharged"
     check_valve: str = "compression"
 
@@ -117,7 +124,7 @@ class ISUParameters:
             if f.type == "float" and not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"parameter {f.name}={value!r}: must be a finite number")
         positive = ("V_ni", "P_ni", "L_JA", "A_o", "A_g", "g", "N", "R", "M",
-                    "gamma", "rho", "Cz", "Cd", "k_stop")
+                    "gamma", "rho", "Cz", "Cd", "k_stop", "d_stop")
         for name in positive:
             value = getattr(self, name)
             if not value > 0:
@@ -126,8 +133,9 @@ class ISUParameters:
             raise ValueError(f"parameter L_RE={self.L_RE!r}: must be < 0 (rebound is negative travel)")
         if not self.x_static < 0:
             raise ValueError(f"parameter x_static={self.x_static!r}: must be < 0 (wheel below the pivot)")
-        if not self.mu >= 0:
-            raise ValueError(f"parameter mu={self.mu!r}: must be >= 0")
+        for name in ("mu", "c_stop"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"parameter {name}={getattr(self, name)!r}: must be >= 0")
         if self.T_charge_C <= -KELVIN_OFFSET:
             raise ValueError(f"parameter T_charge_C={self.T_charge_C!r}: must be above absolute zero")
         if self.charge not in CHARGE_CHOICES:

@@ -54,11 +54,16 @@ class ScipyRide:
         V = self.charge.V_static - p.A_o * k["dY"][0]
         P = pressure(np.array([V]), self.charge, p)[0] if k["reach"][0] else np.nan
         if not np.isfinite(P):
-            return stop_force(w, p.L_JA, p.L_RE, p.k_stop) / p.sprung_mass - p.g, np.nan, w
+            return self.stop(w, wd) / p.sprung_mass - p.g, np.nan, w
         G, th3 = k["G"][0], k["theta3"][0]
         F_P = P * p.A_o + damper_force(G * wd, self.c_comp, self.c_reb)
-        F_w = wheel_force(F_P, G, th3, p.mu) + stop_force(w, p.L_JA, p.L_RE, p.k_stop)
+        F_w = wheel_force(F_P, G, th3, p.mu) + self.stop(w, wd)
         return F_w / p.sprung_mass - p.g, side_force(F_P, th3, p.mu), w
+
+    def stop(self, w, wd):
+        """Travel-stop force on the wheel [N] (MODEL.md section 6)."""
+        p = self.params
+        return stop_force(w, wd, p.L_JA, p.L_RE, p.k_stop, p.c_stop, p.d_stop)
 
     def rhs(self, t, y):
         acc = self.forces(t, y[0], y[1])[0]

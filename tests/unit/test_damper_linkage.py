@@ -217,36 +217,72 @@ def test_sealed_spring_carries_more_than_the_load(T_C0, ratio):
 
 # ---------------------------------------------------------------- travel stops
 
-K = 1e7
+K, C, D = 1e7, 7.5e4, 1e-3  # MODEL.md section 6 defaults
 L_JA, L_RE = 0.3630, -0.1200
+RATES = np.array([-2.0, -0.5, -1e-3, 0.0, 1e-3, 0.5, 2.0])  # travel rates w' [m/s]
+
+
+def _stop(w, wd=0.0, c=C):
+    return stop_force(np.asarray(w, dtype=float), np.asarray(wd, dtype=float), L_JA, L_RE, K, c, D)
 
 
 def test_stop_force_is_zero_inside_travel():
     w = np.linspace(L_RE, L_JA, 501)
-    assert np.all(stop_force(w, L_JA, L_RE, K) == 0.0)
+    for wd in RATES:
+        assert np.all(_stop(w, wd) == 0.0)
     assert np.all(stop_penetration(w, L_JA, L_RE) == 0.0)
 
 
 @pytest.mark.parametrize("limit", [L_JA, L_RE])
 @pytest.mark.parametrize("eps", [1e-9, 1e-6, 1e-3])
-def test_stop_force_is_continuous_at_the_limits(limit, eps):
+@pytest.mark.parametrize("wd", RATES)
+def test_stop_force_is_continuous_at_contact(limit, eps, wd):
+    """No jump at first contact whatever the travel rate: the damping ramps from zero (d -> 0+)."""
     inside = limit - eps if limit > 0 else limit + eps
     outside = limit + eps if limit > 0 else limit - eps
-    jump = abs(float(stop_force(outside, L_JA, L_RE, K)) - float(stop_force(inside, L_JA, L_RE, K)))
-    assert jump <= K * eps * (1 + 1e-6)
-    assert float(stop_force(limit, L_JA, L_RE, K)) == 0.0
+    jump = abs(float(_stop(outside, wd)) - float(_stop(inside, wd)))
+    d = abs(outside - limit)  # the penetration as the law sees it (eps up to rounding)
+    # elastic part k d plus the ramp's damping, at most c S(d / d_stop) |w'| <= c 3 (d / d_stop)^2 |w'|
+    assert jump <= (K * d + C * 3 * (d / D) ** 2 * abs(wd)) * (1 + 1e-12)
+    assert float(_stop(limit, wd)) == 0.0
 
 
-def test_stop_force_beyond_jounce_and_rebound():
-    beyond_jounce = L_JA + np.array([1e-4, 0.01, 0.057])
-    np.testing.assert_allclose(stop_force(beyond_jounce, L_JA, L_RE, K),
-                               1e7 * np.array([1e-4, 0.01, 0.057]), rtol=1e-9)
-    beyond_rebound = L_RE - np.array([1e-4, 0.017, 0.05])
-    F = stop_force(beyond_rebound, L_JA, L_RE, K)
-    assert np.all(F < 0)  # holds the wheel to the arm
-    np.testing.assert_allclose(F, -1e7 * np.array([1e-4, 0.017, 0.05]), rtol=1e-9)
+def test_stop_force_never_pulls():
+    """A bumper pushes: never towards the stop it is compressed against, whatever the rate."""
+    d = np.geomspace(1e-7, 0.06, 200)
+    for wd in np.linspace(-5.0, 5.0, 41):
+        assert np.all(_stop(L_JA + d, wd) >= 0.0)
+        assert np.all(_stop(L_RE - d, wd) <= 0.0)
+    # leaving the jounce stop fast enough, the damping would pull: clamped to zero
+    assert float(_stop(L_JA + 2e-3, -1.0)) == 0.0  # k d = 2e4 N < c w' = 7.5e4 N
+    assert float(_stop(L_RE - 2e-3, 1.0)) == 0.0
+
+
+def test_stop_force_at_rest_is_the_elastic_law():
+    d = np.array([1e-6, 1e-4, 5e-4, 0.01, 0.057])
+    np.testing.assert_allclose(_stop(L_JA + d, 0.0), K * d, rtol=1e-9)
+    np.testing.assert_allclose(_stop(L_RE - d, 0.0), -K * d, rtol=1e-9)  # holds the wheel to the arm
+    np.testing.assert_array_equal(_stop(L_JA + d, 0.7, c=0.0), _stop(L_JA + d, 0.0))  # c_stop = 0: any rate
+
+
+def test_stop_force_past_the_ramp_is_spring_plus_damper():
+    """For d >= d_stop the ramp is full: k d + c w' where that pushes (hand values)."""
+    # jounce, d = 2 mm, entering at 0.3 m/s: 1e7 * 2e-3 + 7.5e4 * 0.3 = 20000 + 22500 N
+    assert float(_stop(L_JA + 2e-3, 0.3)) == pytest.approx(42500.0, rel=1e-12)
+    # jounce, d = 5 mm, leaving at 0.2 m/s: 50000 - 15000 N
+    assert float(_stop(L_JA + 5e-3, -0.2)) == pytest.approx(35000.0, rel=1e-12)
+    # rebound, d = 1 mm exactly (S = 1), entering at -0.4 m/s: -10000 - 30000 N
+    assert float(_stop(L_RE - 1e-3, -0.4)) == pytest.approx(-40000.0, rel=1e-12)
+    # half-way up the ramp, S(0.5) = 0.5: d = 0.5 mm, 0.2 m/s into the jounce stop: 5000 + 7500 N
+    assert float(_stop(L_JA + 5e-4, 0.2)) == pytest.approx(12500.0, rel=1e-12)
 
 
 def test_stop_penetration_outside_travel():
     w = np.array([L_JA + 0.034, L_RE - 0.017, L_JA + 1e-6])
     np.testing.assert_allclose(stop_penetration(w, L_JA, L_RE), [0.034, 0.017, 1e-6], rtol=1e-9)
+
+
+@pytest.mark.parametrize("field, value", [("c_stop", -1.0), ("d_stop", 0.0), ("d_stop", -1e-3), ("k_stop", 0.0)])
+def test_invalid_stop_parameter_raises_naming_it(field, value):
+    with pytest.raises(ValueError, match=rf"parameter {field}=.*must be"):
+        P.replace(**{field: value})

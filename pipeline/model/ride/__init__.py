@@ -1,6 +1,6 @@
 """1-DOF ride model under sinusoidal road input (paper Eqs. 35-37, MODEL.md section 6).
 
-``m_s x_s'' = F_wk(w, T0) + F_wc(w, w') + F_stop(w) - m_s g``, with the road
+``m_s x_s'' = F_wk(w, T0) + F_wc(w, w') + F_stop(w, w') - m_s g``, with the road
 ``q(t) = A sin(2 pi f t)``, the suspension travel ``w = q - x_s`` and a rigid
 track. Each simulation starts at rest at the static position and is run to
 its periodic steady state by a compiled (numba) fixed-step RK4 scheme over a

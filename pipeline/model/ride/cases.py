@@ -9,9 +9,9 @@ from .. import damper as _damper
 from .. import gas as _gas
 from ..kinematics import Geometry
 from ..parameters import EOS_CHOICES, ISUParameters
-from .columns import (C_A, C_A0, C_AMP, C_AO, C_B, C_B0, C_C, C_CCOMP, C_CPHI, C_CREB, C_EOS, C_G, C_GAMMA, C_H,
-                      C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R, C_R1S, C_SPHI,
-                      C_T, C_TAB, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST, N_COLS)
+from .columns import (C_A, C_A0, C_AMP, C_AO, C_B, C_B0, C_C, C_CCOMP, C_CPHI, C_CREB, C_CSTOP, C_DSTOP, C_EOS, C_G,
+                      C_GAMMA, C_H, C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R,
+                      C_R1S, C_SPHI, C_T, C_TAB, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST, N_COLS)
 
 
 @dataclass
@@ -96,6 +96,8 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
     P[:, C_MS] = params.sprung_mass
     P[:, C_G] = params.g
     P[:, C_KSTOP] = params.k_stop
+    P[:, C_CSTOP] = params.c_stop
+    P[:, C_DSTOP] = params.d_stop
     P[:, C_LJA] = params.L_JA
     P[:, C_LRE] = params.L_RE
     P[:, C_AMP] = np.where(A > 0, A, 1.0)

@@ -39,6 +39,8 @@ COLUMNS = (
     ("MS", "sprung mass [kg]"),
     ("G", "gravity [m/s^2]"),
     ("KSTOP", "travel-stop stiffness [N/m]"),
+    ("CSTOP", "travel-stop damping at full ramp [N s/m]"),
+    ("DSTOP", "travel-stop penetration of full damping [m]"),
     ("LJA", "wheel travel to full jounce [m]"),
     ("LRE", "wheel travel to full rebound [m]"),
     ("AMP", "road amplitude A [m]"),
@@ -49,7 +51,7 @@ COLUMNS = (
 N_COLS = len(COLUMNS)
 (C_L1, C_L2, C_L3, C_H, C_XST, C_R1S, C_AO, C_VST, C_NMOL, C_T, C_P0, C_V0, C_EOS, C_GAMMA,
  C_A0, C_B0, C_A, C_B, C_C, C_R, C_TAB, C_TLNV0, C_TDLNV, C_CCOMP, C_CREB, C_MU, C_MS, C_G,
- C_KSTOP, C_LJA, C_LRE, C_AMP, C_OMEGA, C_SPHI, C_CPHI) = range(N_COLS)
+ C_KSTOP, C_CSTOP, C_DSTOP, C_LJA, C_LRE, C_AMP, C_OMEGA, C_SPHI, C_CPHI) = range(N_COLS)
 
 #: Per-period statistics the kernel writes (the last axis of ``stats``).
 STATS = (

@@ -1,6 +1,6 @@
 """The compiled force law of the ISU ride model (paper Eqs. 35-37, MODEL.md section 6).
 
-``m_s x_s'' = F_wk(w, T0) + F_wc(w, w') + F_stop(w) - m_s g`` with the road
+``m_s x_s'' = F_wk(w, T0) + F_wc(w, w') + F_stop(w, w') - m_s g`` with the road
 ``q(t) = A sin(2 pi f t)`` and the suspension travel ``w = q - x_s``. The law
 is assembled from the ``register_jitable`` functions of the model's modules
 (kinematics, gas, damper, linkage) and reads one simulation's parameter row
@@ -18,9 +18,9 @@ from .. import gas as _gas
 from .. import kinematics as _kin
 from .. import linkage as _linkage
 from ..gas import EOS_BB, EOS_IDEAL_ADIABATIC, EOS_IDEAL_ISOTHERMAL
-from .columns import (C_A, C_A0, C_AMP, C_AO, C_B, C_B0, C_C, C_CCOMP, C_CPHI, C_CREB, C_EOS, C_G, C_GAMMA, C_H,
-                      C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R, C_R1S, C_SPHI,
-                      C_T, C_TAB, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST)
+from .columns import (C_A, C_A0, C_AMP, C_AO, C_B, C_B0, C_C, C_CCOMP, C_CPHI, C_CREB, C_CSTOP, C_DSTOP, C_EOS, C_G,
+                      C_GAMMA, C_H, C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R,
+                      C_R1S, C_SPHI, C_T, C_TAB, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST)
 from .integrator import Integrator
 from .results import ARM_VERTICAL, GAS_TABLE, GAS_VOLUME, OK, ROD_OPEN
 
@@ -78,7 +78,7 @@ def isu_forces(t, xs, vs, p, tab_lnp):
     F_P = F_k + F_c
     F_cs = _linkage.side_force_tan3(F_P, tan3, p[C_MU])  # Eqs. 19-20
     F_w = _linkage.wheel_force_tan3(F_P, G, tan3, p[C_MU])  # Eqs. 30, 33
-    F_stop = _linkage.stop_force(w, p[C_LJA], p[C_LRE], p[C_KSTOP])
+    F_stop = _linkage.stop_force(w, wd, p[C_LJA], p[C_LRE], p[C_KSTOP], p[C_CSTOP], p[C_DSTOP])  # MODEL.md 6
     acc = (F_w + F_stop) / p[C_MS] - p[C_G]  # Eq. 35
     return acc, F_cs, w, F_k, F_c, G, F_stop, OK
 
