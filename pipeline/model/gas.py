@@ -60,10 +60,11 @@ def pressure_bb(v, T, A0, B0, a, b, c, R):
     A0, B0, a, b, c, R : float
         Constants in kPa, m^3/kmol, K units.
     """
-    eps = c / (v * T ** 3)  # Eq. 24
-    A = A0 * (1.0 - a / v)  # Eq. 25
-    B = B0 * (1.0 - b / v)  # Eq. 26
-    return KPA * (R * T * (1.0 - eps) * (v + B) / (v * v) - A / (v * v))  # Eq. 22
+    iv = 1.0 / v  # one division: the compiled ride kernel calls this at every RK4 stage
+    eps = c * iv / (T * T * T)  # Eq. 24
+    A = A0 * (1.0 - a * iv)  # Eq. 25
+    B = B0 * (1.0 - b * iv)  # Eq. 26
+    return KPA * (R * T * (1.0 - eps) * (v + B) - A) * iv * iv  # Eq. 22
 
 
 @register_jitable

@@ -30,6 +30,13 @@ def side_force_tan3(F_P, tan3, mu):
 
 
 @register_jitable
+def side_and_wheel_force(F_P, G, tan3, mu):
+    """(:func:`side_force_tan3`, :func:`wheel_force_tan3`) of F_P [N] with one division (Eqs. 19-20, 30, 33)."""
+    inv = 1.0 / (1.0 + mu * tan3)
+    return F_P * tan3 * inv, F_P * G * inv
+
+
+@register_jitable
 def rod_force(F_P, theta3, mu):
     """Connecting-rod force F_con [N] (Eq. 21)."""
     t = np.tan(theta3)
@@ -79,9 +86,29 @@ def stop_force(w, wd, L_JA, L_RE, k_stop, c_stop, d_stop):
     """
     dj = np.maximum(w - L_JA, 0.0)
     dr = np.maximum(L_RE - w, 0.0)
-    jounce = np.maximum(k_stop * dj + c_stop * stop_ramp(dj / d_stop) * wd, 0.0)
-    rebound = np.minimum(-k_stop * dr + c_stop * stop_ramp(dr / d_stop) * wd, 0.0)
+    inv_d = 1.0 / d_stop
+    jounce = np.maximum(k_stop * dj + c_stop * stop_ramp(dj * inv_d) * wd, 0.0)
+    rebound = np.minimum(-k_stop * dr + c_stop * stop_ramp(dr * inv_d) * wd, 0.0)
     return jounce + rebound
+
+
+#: Pieces of the stop law (:func:`stop_regime`): between the stops, on a damping ramp, past it, clamped to zero.
+STOP_FREE, STOP_RAMP, STOP_FULL, STOP_CLAMPED = 0, 1, 2, 3
+
+
+@register_jitable
+def stop_regime(w, F_stop, L_JA, L_RE, d_stop):
+    """Which piece of the stop law (:data:`STOP_FREE` ...) the travel w [m] with stop force F_stop [N] is on.
+
+    The law is smooth within a piece; its derivative jumps at contact and at
+    the clamp, its second derivative at the end of the ramp.
+    """
+    d = max(w - L_JA, L_RE - w)
+    if d <= 0.0:
+        return STOP_FREE
+    if F_stop == 0.0:
+        return STOP_CLAMPED
+    return STOP_RAMP if d < d_stop else STOP_FULL
 
 
 @register_jitable

@@ -1,14 +1,19 @@
-"""The paper's robust bi-objective study for a batch of designs (Section 4).
+"""The paper's robust bi-objective study for a batch of designs (Section 4, MODEL.md section 7).
 
 For designs v = [L1, L3, Dz, Dd, n] and the configured conditions
-(temperature x frequency at one amplitude):
+(temperature x frequency at one amplitude), each condition read on its worst
+steady state (``orbit="worst"``, default: the envelope over the orbits that
+the grid of starts of MODEL.md section 6.1 reaches) or on the one the start
+from rest reaches (``orbit="from_rest"``, the paper's reading, one simulation
+per condition):
 
 - f1 = mu_RMS + lambda sigma_RMS over the conditions (lambda = 3; sigma the
-  population deviation by default);
-- f2 = max |F_cs| over the conditions' steady-state windows;
-- constraints: a_RMS(v, T, f) <= 25 m/s^2 for every condition, and
+  population deviation by default), of the worst orbit's RMS per condition;
+- f2 = max |F_cs| over the conditions' steady-state windows, every orbit found;
+- constraints: a_RMS(v, T, f) <= 25 m/s^2 for every condition and orbit, and
   0.13 m <= L2(v) <= 0.19 m;
-- feasible when every condition ran and every constraint holds.
+- feasible when every condition ran, every constraint holds and (worst
+  reading) no start failed: a bump can break the design.
 """
 from __future__ import annotations
 
@@ -19,7 +24,11 @@ import numpy as np
 
 from .kinematics import Geometry
 from .parameters import DESIGN_VARIABLES, ISUParameters
-from .ride import RideResult, RideSettings, build_cases, reasons, simulate_cases
+from .ride import OrbitTable, RideResult, RideSettings, StartTable, build_cases, condition_orbits, reasons
+
+#: The readings of a condition's steady states (MODEL.md section 7).
+ORBIT_CHOICES = ("worst", "from_rest")
+WORST_DIFFERS_RTOL = 1e-3  # The worst orbit's RMS differs from the rest start's by more than this, relative.
 
 
 @dataclass(frozen=True)
@@ -46,6 +55,10 @@ class StudySettings:
         Upper limit of every condition's RMS acceleration [m/s^2].
     L2_min, L2_max : float
         Installation limits of the crank length [m].
+    orbit : {"worst", "from_rest"}
+        Which steady state a condition is read on (:data:`ORBIT_CHOICES`):
+        the envelope over every orbit the grid of starts reaches, or the one
+        the start from rest reaches.
     """
 
     conditions: tuple
@@ -54,6 +67,13 @@ class StudySettings:
     rms_limit: float = 25.0
     L2_min: float = 0.13
     L2_max: float = 0.19
+    orbit: str = "worst"
+
+    def __post_init__(self):
+        if self.orbit not in ORBIT_CHOICES:
+            raise ValueError(f"study setting orbit={self.orbit!r}: allowed {', '.join(ORBIT_CHOICES)}")
+        if self.deviation not in ("population", "sample"):
+            raise ValueError(f"study setting deviation={self.deviation!r}: allowed population, sample")
 
     @classmethod
     def grid(cls, temperatures_C, frequencies_Hz, amplitude_m, **kw):
@@ -73,9 +93,12 @@ class StudyResult:
     L2 : ndarray, shape (n,)
         Derived crank length [m] (NaN where the arm is too short).
     rides : RideResult
-        One entry per design x condition, design-major (index i * n_cond + j).
+        One entry per design x condition, design-major (index i * n_cond + j):
+        with ``orbit="worst"`` the envelope over the condition's orbits
+        (:data:`~pipeline.model.ride.ENVELOPE`; failed only when every start
+        failed), with ``"from_rest"`` the start from rest's result.
     rms : ndarray, shape (n, n_cond)
-        RMS acceleration per condition [m/s^2] (NaN where failed).
+        RMS acceleration per condition [m/s^2] (NaN where failed): the worst orbit's.
     f1, f2 : ndarray, shape (n,)
         Objectives (NaN where any condition failed).
     max_rms : ndarray, shape (n,)
@@ -86,6 +109,23 @@ class StudyResult:
         The first failed condition's status code (:class:`~pipeline.model.ride.Status`; 0 when ok);
         ``reason`` is its name.
     feasible : ndarray of bool, shape (n,)
+    orbit : str
+        The reading (:data:`ORBIT_CHOICES`).
+    n_orbits, n_starts, n_failed_starts : ndarray of int, shape (n, n_cond)
+        Distinct steady states found per condition (a non-periodic entry
+        counts as one), starts run, and starts that left the reach.
+    worst_differs : ndarray of bool, shape (n,)
+        In some condition the worst orbit's RMS differs from the start from
+        rest's by more than :data:`WORST_DIFFERS_RTOL` (relative), or the
+        start from rest failed where another start did not.
+    orbits : OrbitTable
+        Every distinct steady state of every design x condition, worst first per condition.
+    starts : StartTable
+        Every start, with the index into ``orbits`` of the orbit it reached.
+    rest_orbit : ndarray of int, shape (n, n_cond)
+        Index into ``orbits`` of the orbit the start from rest reached (-1 when it failed).
+    rest_rms : ndarray, shape (n, n_cond)
+        RMS of the start from rest's steady state [m/s^2] (NaN when it failed).
     """
 
     designs: np.ndarray
@@ -100,11 +140,37 @@ class StudyResult:
     message: np.ndarray
     status_code: np.ndarray
     feasible: np.ndarray
+    orbit: str
+    n_orbits: np.ndarray
+    n_starts: np.ndarray
+    n_failed_starts: np.ndarray
+    worst_differs: np.ndarray
+    orbits: OrbitTable
+    starts: StartTable
+    rest_orbit: np.ndarray
+    rest_rms: np.ndarray
+    settings: StudySettings
 
     @property
     def reason(self):
         """Reason of each design's first failed condition (object array of str, ``""`` when ok)."""
         return reasons(self.status_code)
+
+    def violations(self, i):
+        """Why design i is infeasible: a list of one-line reasons (empty when feasible)."""
+        st, out = self.settings, []
+        if self.status[i] != "ok":
+            out.append(f"failed: {self.message[i]}")
+        L2 = self.L2[i]
+        if not np.isfinite(L2) or L2 < st.L2_min or L2 > st.L2_max:
+            out.append(f"L2 = {L2:.5g} m outside {st.L2_min:g}..{st.L2_max:g} m")
+        for j, c in enumerate(self.conditions):
+            where = f"{c.temperature_C:g} degC, {c.frequency_Hz:g} Hz, {c.amplitude_m:g} m"
+            if self.rms[i, j] > st.rms_limit:
+                out.append(f"RMS {self.rms[i, j]:.4g} m/s^2 > {st.rms_limit:g} m/s^2 at {where}")
+            if self.orbit == "worst" and self.n_failed_starts[i, j] and self.status[i] == "ok":
+                out.append(f"{self.n_failed_starts[i, j]} of {self.n_starts[i, j]} starts failed at {where}")
+        return out
 
 
 def as_design_array(designs):
@@ -202,7 +268,25 @@ def objectives(rms, side, settings: StudySettings):
 
 def evaluate_designs(designs, settings: StudySettings, params: ISUParameters, eos="bb",
                      ride_settings: RideSettings = RideSettings()) -> StudyResult:
-    """Simulate every design under every condition and compute the study's objectives."""
+    """Simulate every design under every condition and compute the study's objectives.
+
+    With ``settings.orbit == "worst"`` every condition runs the grid of
+    starts of ``ride_settings`` (:meth:`RideSettings.start_states`), with
+    ``"from_rest"`` the start from rest only.
+
+    Parameters
+    ----------
+    designs : array_like, shape (n, 5), or list of dict
+        Designs [L1, L3, Dz, Dd (m), n].
+    settings : StudySettings
+    params : ISUParameters
+    eos : str
+    ride_settings : RideSettings
+
+    Returns
+    -------
+    StudyResult
+    """
     d = as_design_array(designs)
     n, nc = len(d), len(settings.conditions)
     T = np.array([c.temperature_C for c in settings.conditions])
@@ -211,7 +295,12 @@ def evaluate_designs(designs, settings: StudySettings, params: ISUParameters, eo
     rep = lambda col: np.repeat(d[:, col], nc)
     cases = build_cases(rep(0), rep(1), rep(2), rep(3), rep(4), np.tile(T, n), np.tile(f, n), np.tile(A, n),
                         params, eos=eos)
-    rides = simulate_cases(cases, ride_settings)
+    if settings.orbit == "worst":
+        w0, v0, rest = ride_settings.start_states(params.L_JA, params.L_RE)
+    else:
+        w0, v0, rest = np.zeros(1), np.zeros(1), 0
+    orb = condition_orbits(cases, ride_settings, w0, v0, rest, np.repeat(np.arange(n), nc), np.tile(np.arange(nc), n))
+    rides = orb.envelope
     rms = rides.rms_acceleration.reshape(n, nc)
     side = rides.max_side_force.reshape(n, nc)
     ok = (rides.status.reshape(n, nc) == "ok")
@@ -231,8 +320,17 @@ def evaluate_designs(designs, settings: StudySettings, params: ISUParameters, eo
         c = settings.conditions[j]
         message[i] = (f"{c.temperature_C:g} degC, {c.frequency_Hz:g} Hz, {c.amplitude_m:g} m: {msgs[i, j]}")
         status_code[i] = codes[i, j]
+    n_failed = orb.n_failed_starts.reshape(n, nc)
+    no_failed_start = (n_failed == 0).all(axis=1) | (settings.orbit == "from_rest")
     with np.errstate(invalid="ignore"):
-        feasible = (all_ok & (max_rms <= settings.rms_limit)
+        feasible = (all_ok & (max_rms <= settings.rms_limit) & no_failed_start
                     & (L2 >= settings.L2_min) & (L2 <= settings.L2_max))
+    rest_rms = orb.rest.rms_acceleration.reshape(n, nc)
+    with np.errstate(invalid="ignore"):
+        differs = ok & ~(np.abs(rms - rest_rms) <= WORST_DIFFERS_RTOL * rms)
     return StudyResult(designs=d, conditions=settings.conditions, L2=L2, rides=rides, rms=rms, f1=f1, f2=f2,
-                       max_rms=max_rms, status=status, message=message, status_code=status_code, feasible=feasible)
+                       max_rms=max_rms, status=status, message=message, status_code=status_code, feasible=feasible,
+                       orbit=settings.orbit, n_orbits=orb.n_orbits.reshape(n, nc),
+                       n_starts=orb.n_starts.reshape(n, nc), n_failed_starts=n_failed,
+                       worst_differs=differs.any(axis=1), orbits=orb.orbits, starts=orb.starts,
+                       rest_orbit=orb.rest_orbit.reshape(n, nc), rest_rms=rest_rms, settings=settings)

@@ -2,8 +2,10 @@
 
 Independent values: the closed-form steady state of a linear spring-damper
 run through the same integrator and driver, a tight-tolerance solve_ivp
-integration of the ISU built from the array functions, and the figures of
-MODEL.md section 7 (an independent implementation of MODEL.md).
+integration of the ISU built from the array functions, the figures of the
+code before the damped stops (c_stop = 0), and the figures of MODEL.md
+section 7 (an independent implementation of MODEL.md). The coexisting steady
+states of a condition are tested in test_orbits.py.
 """
 import numpy as np
 import pytest
@@ -18,14 +20,14 @@ P = sun2025()
 
 # -- the integrator on a linear spring-damper ------------------------------
 
-@njit(cache=True)
-def _linear_forces(t, xs, vs, p, tab):
-    """m x'' = k (q - x) + c (q' - x'): base-excited linear oscillator."""
+@njit
+def _linear_forces(sn, cs, xs, vs, p, tab):
+    """m x'' = k (q - x) + c (q' - x'): base-excited linear oscillator (one smooth piece, regime 0)."""
     amp, om = p[ride.C_AMP], p[ride.C_OMEGA]
-    w = amp * np.sin(om * t) - xs
-    wd = amp * om * np.cos(om * t) - vs
+    w = amp * sn - xs
+    wd = amp * om * cs - vs
     acc = (p[ride.C_KSTOP] * w + p[ride.C_CCOMP] * wd) / p[ride.C_MS]
-    return acc, 0.0, w, 0.0, 0.0, 1.0, 0.0, ride.OK
+    return acc, 0.0, w, 0.0, 0.0, 1.0, 0.0, ride.OK, 0
 
 
 LINEAR = ride.Integrator(_linear_forces)
@@ -51,12 +53,13 @@ def _closed_form_rms(k, c, m, f, A):
 @pytest.mark.parametrize("shooting", [True, False])
 def test_linear_oscillator_matches_closed_form(k, c, f, shooting):
     m, A = 3000.0, 0.05
-    res = ride.simulate_cases(_linear_cases(k, c, m, f, A), RideSettings(shooting=shooting), integrator=LINEAR)
+    res = ride.simulate_cases(_linear_cases(k, c, m, f, A), RideSettings(max_step=1e-3, shooting=shooting),
+                              integrator=LINEAR)
     rms, peak = _closed_form_rms(k, c, m, f, A)
     assert res.status[0] == "ok", res.message[0]
     assert res.orbit_periods[0] == 1
     assert res.rms_acceleration[0] == pytest.approx(rms, rel=1e-6)
-    assert res.peak_acceleration[0] == pytest.approx(peak, rel=1e-3)  # sampled at the steps
+    assert res.peak_acceleration[0] == pytest.approx(peak, rel=1e-5)  # refined between the steps
 
 
 def test_integrator_is_fourth_order():
@@ -82,8 +85,8 @@ def test_rms_matches_tight_solve_ivp(design, T, f, A):
     ref = simulate_scipy(d, T, f, A, P, rtol=1e-9, atol=1e-11, rms_rtol=1e-6)
     ours = ride.simulate_cases(ride.build_cases(*d, T, f, A, P))
     assert ours.status[0] == "ok"
-    assert ours.rms_acceleration[0] == pytest.approx(ref["rms_acceleration"], rel=1e-3)
-    assert ours.max_side_force[0] == pytest.approx(ref["max_side_force"], rel=2e-3)
+    assert ours.rms_acceleration[0] == pytest.approx(ref["rms_acceleration"], rel=2e-4)
+    assert ours.max_side_force[0] == pytest.approx(ref["max_side_force"], rel=5e-4)
 
 
 @pytest.mark.parametrize("design, T, f, A", CASES + [(BASELINE_DESIGN, 20.0, 3.0, 0.2)])
@@ -91,46 +94,112 @@ def test_tighter_tolerance_and_longer_run_change_rms_below_0p1_percent(design, T
     d = [design[k] for k in ("L1", "L3", "Dz", "Dd", "n")]
     cases = ride.build_cases(*d, T, f, A, P)
     base = ride.simulate_cases(cases)
-    tight = ride.simulate_cases(cases, RideSettings(max_step=2.5e-4, state_tol=1e-9, rms_rtol=1e-6))
+    tight = ride.simulate_cases(cases, RideSettings(max_step=1e-3, contact_step=5e-5, state_tol=1e-9, rms_rtol=1e-6))
     longer = ride.simulate_cases(cases, RideSettings(window_orbits=12, shooting=False, max_time=600.0))
     for other in (tight, longer):
         assert other.status[0] == "ok"
-        assert other.rms_acceleration[0] == pytest.approx(base.rms_acceleration[0], rel=1e-3)
+        assert other.rms_acceleration[0] == pytest.approx(base.rms_acceleration[0], rel=1e-4)  # MODEL.md: < 0.1 %
         assert other.orbit_periods[0] == base.orbit_periods[0]
 
 
-def test_baseline_at_0p2m_3hz_settles_on_period_two_orbit():
-    """MODEL.md section 6: single-period RMS alternates 50.9 / 31.4 m/s^2."""
-    out = ride.steady_trajectory(BASELINE_DESIGN, 20.0, 3.0, 0.2, P, orbits=2)
+def test_lossless_baseline_at_0p2m_3hz_settles_on_period_two_orbit():
+    """MODEL.md section 6 (revision 3, lossless stops): single-period RMS alternates 50.9 / 31.4 m/s^2."""
+    out = ride.steady_trajectory(BASELINE_DESIGN, 20.0, 3.0, 0.2, P.replace(c_stop=0.0), orbits=2)
     assert out["orbit_periods"] == 2
     acc = out["history"]["acc"][:-1].reshape(4, -1)
     per = np.sort(np.sqrt((acc ** 2).mean(axis=1))[:2])
-    assert per == pytest.approx([31.4, 50.9], abs=0.15)
+    assert per == pytest.approx([31.4, 50.9], abs=0.3)
     assert out["stop_penetration"] == pytest.approx(0.034, abs=0.002)  # hits the jounce stop by ~34 mm
 
 
-def test_study_figures_of_model_md():
-    """MODEL.md section 7: baseline f1 3.18 / f2 5429 N; the paper's optimum 17.90 / 5007 N (0.05 m);
-    baseline 63.2 / 31.6 kN at 0.2 m."""
-    st = StudySettings.grid([20, 70, 120], [1, 2, 3], 0.05)
+# -- c_stop = 0 is the model before the damped stops ------------------------
+
+# Figures of the code before this change (commit 5cc0f9e, lossless stops, 1 ms steps, RMS as the mean of
+# the samples, peaks sampled at the steps), from rest, for the baseline then the paper's optimum at
+# 20/70/120 degC x 1/2/3 Hz: RMS [m/s^2], peak |F_cs| [N], stop penetration [m].
+OLD = {
+    0.05: {"f1": [3.1801194725, 17.895611142], "f2": [5428.535907, 5006.776458],
+           "rms": [1.038803923, 1.299554262, 2.303529045, 1.042209937, 1.299916245, 2.302718656, 1.04315589,
+                   1.29977224, 2.302073325, 10.51019685, 0.709646283, 0.7418113434, 10.55689788, 0.7113081723,
+                   0.7428818192, 10.58653244, 0.7117687872, 0.7431054388],
+           "side": [5300.502942, 4459.033949, 5428.535907, 5297.997029, 4460.089916, 5427.696572, 5294.980612,
+                    4460.672459, 5427.668205, 5006.776458, 1782.884045, 1707.078464, 5003.3088, 1781.329089,
+                    1707.93924, 5002.887056, 1780.381738, 1708.38777],
+           "pen": [0.0] * 9 + [0.01732931001, 0, 0, 0.01740483512, 0, 0, 0.01745987193, 0, 0]},
+    0.2: {"f1": [63.151195660, 268.57003320], "f2": [31634.42348, 47367.77434],
+          "rms": [13.68379594, 16.11664559, 42.29269473, 13.65268388, 15.9998917, 42.44716024, 13.63388466,
+                  15.93345299, 42.52682093, 20.98865383, 75.98665549, 167.1360061, 21.08807991, 76.1162745,
+                  166.9752248, 21.14483536, 76.186996, 166.886666],
+          "side": [12807.24631, 15900.51334, 31634.42348, 12782.89483, 15873.10748, 31588.3777, 12770.1283,
+                   15855.3136, 31557.50825, 5786.799317, 10016.64505, 47367.77434, 5785.343897, 9526.357838,
+                   42253.12483, 5786.065263, 9248.577486, 39296.0922],
+          "pen": [0.0188473343, 0.0, 0.03283399586, 0.01879308075, 0.0, 0.03376102557, 0.01875781598, 0.0,
+                  0.03422357046, 0.03507972036, 0.06690229261, 0.1087067853, 0.03524407617, 0.066924889,
+                  0.110333257, 0.03535270183, 0.06693544344, 0.1112236964]},
+}
+OLD_NUMERICS = RideSettings(max_step=1e-3, min_steps_per_period=200, window_orbits=5, contact_step=1.0)
+
+
+@pytest.mark.parametrize("A", [0.05, 0.2])
+def test_lossless_stops_reproduce_the_figures_before_the_damping(A):
+    """c_stop = 0 with the old numerical settings (no substeps on the stops) gives the old figures: RMS to
+    the change of its quadrature (RK4 weights instead of the sample mean, 3e-5), the same travel, and peaks
+    that only rise by the refinement between the samples (the old ones read up to 0.2 % low)."""
+    st = StudySettings.grid([20, 70, 120], [1, 2, 3], A, orbit="from_rest")
+    r = evaluate_designs([BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN], st, P.replace(c_stop=0.0), ride_settings=OLD_NUMERICS)
+    old = OLD[A]
+    assert r.f1 == pytest.approx(old["f1"], rel=3e-5)
+    np.testing.assert_allclose(r.rides.rms_acceleration, old["rms"], rtol=5e-5)
+    np.testing.assert_allclose(r.rides.stop_penetration, old["pen"], rtol=1e-9, atol=1e-12)
+    side = r.rides.max_side_force / np.array(old["side"])
+    assert np.all((side >= 1 - 1e-9) & (side <= 1 + 2e-3))
+
+
+def test_damped_stops_default_and_lossless_differ_only_on_the_stops():
+    """The damping ramp acts only in contact: designs that stay inside their travel are unchanged."""
+    st = StudySettings.grid([20], [1, 2, 3], 0.05, orbit="from_rest")
+    damped = evaluate_designs([BASELINE_DESIGN], st, P)
+    lossless = evaluate_designs([BASELINE_DESIGN], st, P.replace(c_stop=0.0))
+    assert np.all(damped.rides.stop_penetration == 0)
+    np.testing.assert_array_equal(damped.rides.rms_acceleration, lossless.rides.rms_acceleration)
+
+
+def test_refined_peaks_match_a_ten_times_finer_step():
+    """Issue 8 point 5: peaks between the steps. The baseline at 0.2 m, 3 Hz (on the jounce stop): the
+    sampled peak of the recorded trajectory reads low, the refined one agrees with a 10x finer run."""
+    fine_settings = RideSettings(max_step=1e-3, contact_step=5e-5)
+    coarse = ride.steady_trajectory(BASELINE_DESIGN, 20.0, 3.0, 0.2, P, orbits=1)
+    fine = ride.steady_trajectory(BASELINE_DESIGN, 20.0, 3.0, 0.2, P, settings=fine_settings, orbits=1)
+    for figure, column in (("max_side_force", "side_force"), ("peak_acceleration", "acc")):
+        sampled = np.abs(coarse["history"][column]).max()
+        err_refined = abs(coarse[figure] / fine[figure] - 1)
+        err_sampled = abs(sampled / fine[figure] - 1)
+        assert err_refined < 5e-4, figure  # the sampled peak of the stop impact reads 3 % low
+        assert err_refined < err_sampled, figure
+
+
+def test_study_figures_of_model_md_from_rest():
+    """MODEL.md section 7 (revision 4, damped stops), from rest: baseline f1 3.180 / f2 5429 N; the paper's
+    optimum 16.85 / 4905 N, riding the rebound stop by ~15 mm at 1 Hz (0.05 m); baseline 60.3 / 28.3 kN at 0.2 m."""
+    st = StudySettings.grid([20, 70, 120], [1, 2, 3], 0.05, orbit="from_rest")
     r = evaluate_designs([BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN], st, P)
-    assert r.f1 == pytest.approx([3.18, 17.90], abs=0.01)
-    assert r.f2 == pytest.approx([5429, 5007], abs=2)
+    assert r.f1 == pytest.approx([3.180, 16.85], abs=0.01)
+    assert r.f2 == pytest.approx([5429, 4905], abs=2)
     assert r.L2[0] == pytest.approx(0.12991, abs=1e-5)
     assert not r.feasible[0]  # L2 just under 0.13 m
     assert r.rms.max(axis=1)[0] < 2.4
     opt_1hz = r.rides.stop_penetration.reshape(2, 9)[1, [0, 3, 6]]
-    assert np.all((opt_1hz > 0.015) & (opt_1hz < 0.02))  # rides the rebound stop at 1 Hz
-    st2 = StudySettings.grid([20, 70, 120], [1, 2, 3], 0.2)
+    assert np.all((opt_1hz > 0.014) & (opt_1hz < 0.016))  # rides the rebound stop at 1 Hz
+    st2 = StudySettings.grid([20, 70, 120], [1, 2, 3], 0.2, orbit="from_rest")
     r2 = evaluate_designs([BASELINE_DESIGN], st2, P)
-    assert r2.f1[0] == pytest.approx(63.2, abs=0.1)
-    assert r2.f2[0] == pytest.approx(31.6e3, rel=2e-3)
+    assert r2.f1[0] == pytest.approx(60.3, abs=0.1)
+    assert r2.f2[0] == pytest.approx(28.3e3, rel=2e-3)
 
 
 # -- failures are results with a status and a message ----------------------
 
 def test_arm_reaching_vertical_is_failed_with_message():
-    cases = ride.build_cases(0.4, 0.23, 3e-3, 5e-3, 3, 20.0, 3.0, 0.4, P.replace(k_stop=1e5))
+    cases = ride.build_cases(0.4, 0.23, 3e-3, 5e-3, 3, 20.0, 3.0, 0.4, P.replace(k_stop=1e5, c_stop=0.0))
     r = ride.simulate_cases(cases)
     assert r.status[0] == "failed"
     assert r.status_code[0] == ride.ARM_VERTICAL and r.reason[0] == "arm_vertical"
@@ -138,12 +207,13 @@ def test_arm_reaching_vertical_is_failed_with_message():
     assert np.isnan(r.rms_acceleration[0])
 
 
-def test_no_periodic_state_within_cap_is_failed():
+def test_cap_too_short_to_read_a_steady_state_is_failed():
+    """A run that finds no periodic state within a cap shorter than the non-periodic reading (20 periods)."""
     d = [PAPER_OPTIMUM_DESIGN[k] for k in ("L1", "L3", "Dz", "Dd", "n")]
     r = ride.simulate_cases(ride.build_cases(*d, 20.0, 1.0, 0.05, P), RideSettings(max_time=3.0))
     assert r.status[0] == "failed"
     assert r.status_code[0] == ride.NO_PERIODIC and r.reason[0] == "no_periodic"
-    assert "no periodic steady state" in r.message[0]
+    assert "no periodic steady state" in r.message[0] and "20 periods" in r.message[0]
 
 
 def test_arm_too_short_is_failed_before_simulating():
@@ -156,8 +226,8 @@ def test_arm_too_short_is_failed_before_simulating():
 
 
 def test_arm_vertical_at_0p2m_is_one_reason_whatever_the_forcing_period():
-    """Designs of the paper's space driven to the arm's vertical at A = 0.2 m (configs/paper-a020.yaml):
-    the messages name different forcing periods, the status code and reason are one."""
+    """Designs of the paper's space driven to the arm's vertical at A = 0.2 m (configs/paper-a020.yaml) with
+    lossless stops: the messages name different forcing periods, the status code and reason are one."""
     from types import SimpleNamespace
 
     import pandas as pd
@@ -165,20 +235,36 @@ def test_arm_vertical_at_0p2m_is_one_reason_whatever_the_forcing_period():
     from pipeline.stages import StageError
     from pipeline.stages.simulate import check_failures
 
-    X = [[0.391, 0.225, 0.0053, 0.0071, 4], [0.372, 0.267, 0.0035, 0.0119, 5], [0.366, 0.208, 0.0039, 0.0115, 4]]
-    r = evaluate_designs(X, StudySettings.grid([20, 70, 120], [3], 0.2), P)
+    r = evaluate_designs(ARM_X, StudySettings.grid([20, 70, 120], [3], 0.2, orbit="from_rest"),
+                         P.replace(c_stop=0.0))
     rides = r.rides
     failed = rides.status == "failed"
-    assert failed.sum() == 8 and rides.status[-1] == "ok"  # the last design survives 3 Hz at 120 degC
+    assert failed.all()
     assert set(rides.status_code[failed]) == {ride.ARM_VERTICAL} and set(rides.reason[failed]) == {"arm_vertical"}
-    assert len(set(rides.message[failed])) >= 2  # "in forcing period 2 ...", "... 3 ...", "... 4 ..."
-    assert rides.status_code[-1] == ride.OK and rides.reason[-1] == ""
+    assert len(set(rides.message[failed])) >= 2  # "in forcing period 2 ...", "... 4 ..."
     assert list(r.status_code) == [ride.ARM_VERTICAL] * 3 and list(r.reason) == ["arm_vertical"] * 3
     assert rides.to_dict(0)["reason"] == "arm_vertical"
     responses = pd.DataFrame({"status": r.status, "reason": r.reason, "message": r.message})
     with pytest.raises(StageError, match=r"100% of the designs failed.*most common: 3 x arm_vertical \(e\.g\. ") as e:
         check_failures(responses, SimpleNamespace(max_failed_share=0.5))
     assert str(e.value).count(" x ") == 1  # one cause, one entry
+
+
+ARM_X = [[0.391, 0.225, 0.0053, 0.0071, 4], [0.372, 0.267, 0.0035, 0.0119, 5], [0.366, 0.208, 0.0039, 0.0115, 4]]
+
+
+def test_damped_stops_keep_two_of_the_three_designs_in_reach_at_0p2m():
+    """With the damping ramp only the first design reaches the arm's vertical from rest; on the worst reading
+    its conditions still ran (some starts stay in reach) but 10-13 of 15 starts failed: it is infeasible, and
+    says why."""
+    st = StudySettings.grid([20, 70, 120], [3], 0.2)
+    rest = evaluate_designs(ARM_X, StudySettings.grid([20, 70, 120], [3], 0.2, orbit="from_rest"), P)
+    assert list(rest.status) == ["failed", "ok", "ok"] and rest.reason[0] == "arm_vertical"
+    worst = evaluate_designs(ARM_X[:1], st, P)
+    assert worst.status[0] == "ok" and not worst.feasible[0]
+    assert np.all((worst.n_failed_starts[0] >= 8) & (worst.n_failed_starts[0] < 15))
+    assert set(worst.starts.status_code[worst.starts.orbit < 0]) == {ride.ARM_VERTICAL}
+    assert any("starts failed" in v for v in worst.violations(0))
 
 
 def test_status_codes_are_stable_and_named():
@@ -192,7 +278,7 @@ def test_every_failed_simulation_has_a_message_and_every_ok_one_numbers():
     rng = np.random.default_rng(3)
     X = np.column_stack([rng.uniform(0.35, 0.6, 12), rng.uniform(0.2, 0.36, 12), rng.uniform(2e-3, 6e-3, 12),
                          rng.uniform(4e-3, 12e-3, 12), rng.integers(2, 6, 12)])
-    r = evaluate_designs(X, StudySettings.grid([20], [3], 0.2), P.replace(k_stop=3e5)).rides
+    r = evaluate_designs(X, StudySettings.grid([20], [3], 0.2, orbit="from_rest"), P.replace(k_stop=3e5)).rides
     ok = r.status == "ok"
     assert all(m for m in r.message[~ok])
     assert np.all((r.status_code == ride.OK) == ok) and all(r.reason[~ok]) and not any(r.reason[ok])
@@ -202,11 +288,14 @@ def test_every_failed_simulation_has_a_message_and_every_ok_one_numbers():
 
 
 def test_results_do_not_depend_on_batch_composition():
+    """Worst reading, early assignment on: a design's orbits are the same alone and in a batch."""
     d = np.array([[0.4, 0.23, 3e-3, 5e-3, 3], [0.5282, 0.3498, 0.005794, 0.01196, 2], [0.45, 0.3, 4e-3, 8e-3, 4]])
     st = StudySettings.grid([20, 120], [1, 3], 0.05)
     together = evaluate_designs(d, st, P)
     alone = [evaluate_designs(d[i:i + 1], st, P) for i in range(3)]
     np.testing.assert_array_equal(together.rms, np.vstack([a.rms for a in alone]))
+    np.testing.assert_array_equal(together.n_orbits, np.vstack([a.n_orbits for a in alone]))
+    np.testing.assert_array_equal(together.orbits.basin_share, np.concatenate([a.orbits.basin_share for a in alone]))
 
 
 # -- the kernel's trig-free kinematics against the array functions ---------

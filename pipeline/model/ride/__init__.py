@@ -2,9 +2,11 @@
 
 ``m_s x_s'' = F_wk(w, T0) + F_wc(w, w') + F_stop(w, w') - m_s g``, with the road
 ``q(t) = A sin(2 pi f t)``, the suspension travel ``w = q - x_s`` and a rigid
-track. Each simulation starts at rest at the static position and is run to
-its periodic steady state by a compiled (numba) fixed-step RK4 scheme over a
-whole batch of designs x conditions.
+track. Each simulation starts from a state at phase 0 of the road (by
+default at rest at the static position) and is run to its steady state by a
+compiled (numba) fixed-step RK4 scheme over a whole batch of designs x
+conditions x starts; the starts of a condition are grouped into the distinct
+orbits they reach (MODEL.md section 6.1).
 
 Modules, one per concept:
 
@@ -18,8 +20,11 @@ Modules, one per concept:
   codes (:class:`Status`) and their messages;
 - :mod:`.cases`: :func:`build_cases` packs designs and conditions into
   :class:`Cases`;
-- :mod:`.steady`: the steady-state driver :func:`simulate_cases` and
-  :func:`steady_trajectory`.
+- :mod:`.steady`: the steady-state driver :func:`steady_states`,
+  :func:`simulate_cases` and :func:`steady_trajectory`;
+- :mod:`.shooting`: Newton shooting on the k-period map;
+- :mod:`.orbits`: the grid of starts per condition, grouped into orbits
+  (:func:`condition_orbits`, :class:`OrbitTable`, :func:`basins`).
 """
 from .cases import Cases, build_cases
 from .columns import *  # noqa: F403 (the C_* and S_* indices, COLUMNS, STATS, N_COLS, N_STATS)
@@ -28,7 +33,8 @@ from .forces import ISU, isu_forces
 from .integrator import SUBSTEPS, Integrator
 from .results import (ARM_VERTICAL, GAS_TABLE, GAS_VOLUME, INVALID_DESIGN, NO_PERIODIC, OK, REASONS, RESULT_FIELDS,
                       ROD_OPEN, STATUS_MESSAGES, RideResult, RideSettings, Status, reasons)
-from .steady import simulate_cases, steady_trajectory
+from .orbits import ENVELOPE, ConditionOrbits, OrbitTable, StartTable, basins, condition_orbits
+from .steady import NONPERIODIC_PERIODS, SAME_ORBIT_TOL, simulate_cases, steady_states, steady_trajectory
 
 #: The ISU integrator's compiled period driver and trajectory recorder.
 advance = ISU.advance
@@ -39,5 +45,6 @@ __all__ = [
     "Cases", "build_cases", "ISU", "isu_forces", "SUBSTEPS", "Integrator",
     "OK", "ARM_VERTICAL", "ROD_OPEN", "GAS_VOLUME", "GAS_TABLE", "NO_PERIODIC", "INVALID_DESIGN", "Status",
     "STATUS_MESSAGES", "REASONS", "reasons", "RESULT_FIELDS", "RideResult", "RideSettings",
-    "simulate_cases", "steady_trajectory", "advance", "trajectory",
+    "simulate_cases", "steady_states", "steady_trajectory", "advance", "trajectory", "NONPERIODIC_PERIODS",
+    "SAME_ORBIT_TOL", "ENVELOPE", "ConditionOrbits", "OrbitTable", "StartTable", "basins", "condition_orbits",
 ]

@@ -10,7 +10,7 @@ from .. import gas as _gas
 from ..kinematics import Geometry
 from ..parameters import EOS_CHOICES, ISUParameters
 from .columns import (C_A, C_A0, C_AMP, C_AO, C_B, C_B0, C_C, C_CCOMP, C_CPHI, C_CREB, C_CSTOP, C_DSTOP, C_EOS, C_G,
-                      C_GAMMA, C_H, C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R,
+                      C_GAMMA, C_H, C_IL1, C_IMS, C_INMOL, C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R,
                       C_R1S, C_SPHI, C_T, C_TAB, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST, N_COLS)
 
 
@@ -37,6 +37,11 @@ class Cases:
     message: np.ndarray
     frequency: np.ndarray
     amplitude: np.ndarray
+
+    def take(self, idx):
+        """The rows ``idx`` (int array, repeats allowed) as new Cases, with the same tables."""
+        return Cases(P=self.P[idx], tables=self.tables, status=self.status[idx], message=self.message[idx],
+                     frequency=self.frequency[idx], amplitude=self.amplitude[idx])
 
 
 def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: ISUParameters, eos="bb"):
@@ -103,6 +108,9 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
     P[:, C_AMP] = np.where(A > 0, A, 1.0)
     P[:, C_OMEGA] = 2.0 * np.pi * np.where(f > 0, f, 1.0)
     tables = _fill_gas(P, T_C, eos, params)
+    P[:, C_IL1] = 1.0 / P[:, C_L1]
+    P[:, C_INMOL] = 1.0 / P[:, C_NMOL]
+    P[:, C_IMS] = 1.0 / P[:, C_MS]
     return Cases(P=P, tables=tables, status=status, message=message, frequency=f, amplitude=A)
 
 

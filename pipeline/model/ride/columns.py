@@ -47,11 +47,15 @@ COLUMNS = (
     ("OMEGA", "road angular frequency 2 pi f [rad/s]"),
     ("SPHI", "sin(phi), phi = beta2 - theta_ST (Eqs. 4-5)"),
     ("CPHI", "cos(phi)"),
+    # Reciprocals, so that the kernel multiplies where it would divide at every stage.
+    ("IL1", "1 / L1 [1/m]"),
+    ("INMOL", "1 / amount of gas [1/kmol]"),
+    ("IMS", "1 / sprung mass [1/kg]"),
 )
 N_COLS = len(COLUMNS)
 (C_L1, C_L2, C_L3, C_H, C_XST, C_R1S, C_AO, C_VST, C_NMOL, C_T, C_P0, C_V0, C_EOS, C_GAMMA,
  C_A0, C_B0, C_A, C_B, C_C, C_R, C_TAB, C_TLNV0, C_TDLNV, C_CCOMP, C_CREB, C_MU, C_MS, C_G,
- C_KSTOP, C_CSTOP, C_DSTOP, C_LJA, C_LRE, C_AMP, C_OMEGA, C_SPHI, C_CPHI) = range(N_COLS)
+ C_KSTOP, C_CSTOP, C_DSTOP, C_LJA, C_LRE, C_AMP, C_OMEGA, C_SPHI, C_CPHI, C_IL1, C_INMOL, C_IMS) = range(N_COLS)
 
 #: Per-period statistics the kernel writes (the last axis of ``stats``).
 STATS = (

@@ -4,7 +4,8 @@
 ``q(t) = A sin(2 pi f t)`` and the suspension travel ``w = q - x_s``. The law
 is assembled from the ``register_jitable`` functions of the model's modules
 (kinematics, gas, damper, linkage) and reads one simulation's parameter row
-(:mod:`.columns`); :data:`ISU` is the integrator built around it.
+(:mod:`.columns`); :data:`ISU` is the integrator built around it
+(:func:`isu_law`, the law at a road phase given by its sine and cosine).
 """
 from __future__ import annotations
 
@@ -19,20 +20,25 @@ from .. import kinematics as _kin
 from .. import linkage as _linkage
 from ..gas import EOS_BB, EOS_IDEAL_ADIABATIC, EOS_IDEAL_ISOTHERMAL
 from .columns import (C_A, C_A0, C_AMP, C_AO, C_B, C_B0, C_C, C_CCOMP, C_CPHI, C_CREB, C_CSTOP, C_DSTOP, C_EOS, C_G,
-                      C_GAMMA, C_H, C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R,
+                      C_GAMMA, C_H, C_IL1, C_IMS, C_INMOL, C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R,
                       C_R1S, C_SPHI, C_T, C_TAB, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST)
 from .integrator import Integrator
 from .results import ARM_VERTICAL, GAS_TABLE, GAS_VOLUME, OK, ROD_OPEN
 
 
 @njit  # not cached itself: it is compiled into the cached kernels of ISU
-def isu_forces(t, xs, vs, p, tab_lnp):
-    """Body acceleration and linkage forces at time t [s] for state (x_s [m], x_s' [m/s]).
+def isu_law(sn, cs, xs, vs, p, tab_lnp):
+    """Body acceleration and linkage forces at road phase (sin, cos) for state (x_s [m], x_s' [m/s]).
+
+    The integrator's form of :func:`isu_forces`: it tabulates the road's
+    phase once per step count instead of two trigonometric calls per stage.
 
     Parameters
     ----------
-    t, xs, vs : float
-        Time from phase 0 [s], body position [m] and velocity [m/s].
+    sn, cs : float
+        sin and cos of the road's phase 2 pi f t [-].
+    xs, vs : float
+        Body position [m] and velocity [m/s].
     p : ndarray, shape (N_COLS,)
         The simulation's parameter row (:mod:`.columns`).
     tab_lnp : ndarray, shape (n_tables, n_points)
@@ -42,47 +48,59 @@ def isu_forces(t, xs, vs, p, tab_lnp):
     -------
     tuple
         (acc [m/s^2], F_cs [N], w [m], F_k [N], F_c [N], G [-], F_stop [N],
-        code); code != OK (:mod:`.results`) flags a state the model cannot
-        represent, and the other entries except w are then 0.
+        code, regime); code != OK (:mod:`.results`) flags a state the model
+        cannot represent, and the other entries except w are then 0; regime
+        is the piece of the law the state is on: minus the piece of the stop
+        law on a stop (:func:`~pipeline.model.linkage.stop_regime`, a stiff
+        piece), else 1 in compression, 0 in rebound (the damper's orifice law
+        changes its coefficient with the stroke).
     """
     amp = p[C_AMP]
-    om = p[C_OMEGA]
-    q = amp * np.sin(om * t)
-    qd = amp * om * np.cos(om * t)
+    q = amp * sn
+    qd = amp * p[C_OMEGA] * cs
     w = q - xs
     wd = qd - vs
-    s = (w + p[C_XST]) / p[C_L1]  # sin(theta_w)
+    s = (w + p[C_XST]) * p[C_IL1]  # sin(theta_w)
     if abs(s) >= 1.0 - _kin.REACH_MARGIN:
-        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ARM_VERTICAL
+        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ARM_VERTICAL, 0
     closes, r1, tan3, G = _kin.crank_slider(s, p[C_SPHI], p[C_CPHI], p[C_L1], p[C_L2], p[C_L3], p[C_H])
     if not closes:
-        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ROD_OPEN
+        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ROD_OPEN, 0
     V = p[C_VST] - p[C_AO] * (r1 - p[C_R1S])  # Eqs. 18, 23 with dZ = (A_o / A_g) dY
     if V <= 0.0:
-        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, GAS_VOLUME
+        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, GAS_VOLUME, 0
     # The equation of state by its named code (gas.EOS_CODE). Written here rather than
     # in a helper taking the row: that call is not inlined and slows the kernel by ~9 %.
     eos = int(p[C_EOS])
     if eos == EOS_BB:
-        P = _gas.pressure_bb(V / p[C_NMOL], p[C_T], p[C_A0], p[C_B0], p[C_A], p[C_B], p[C_C], p[C_R])  # Eq. 22
+        P = _gas.pressure_bb(V * p[C_INMOL], p[C_T], p[C_A0], p[C_B0], p[C_A], p[C_B], p[C_C], p[C_R])  # Eq. 22
     elif eos == EOS_IDEAL_ISOTHERMAL:
         P = _gas.pressure_ideal(V, p[C_P0], p[C_V0], 1.0)
     elif eos == EOS_IDEAL_ADIABATIC:
         P = _gas.pressure_ideal(V, p[C_P0], p[C_V0], p[C_GAMMA])
     else:  # EOS_REFERENCE: build_cases writes only the codes of gas.EOS_CODE
-        P = _gas.table_pressure(V / p[C_NMOL], p[C_TLNV0], p[C_TDLNV], tab_lnp[int(p[C_TAB])])
+        P = _gas.table_pressure(V * p[C_INMOL], p[C_TLNV0], p[C_TDLNV], tab_lnp[int(p[C_TAB])])
         if np.isnan(P):  # outside the table
-            return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, GAS_TABLE
+            return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, GAS_TABLE, 0
     F_k = P * p[C_AO]  # Eq. 29
     F_c = _damper.damper_force_scalar(G * wd, p[C_CCOMP], p[C_CREB])  # Eq. 31 at the piston velocity G w'
     F_P = F_k + F_c
-    F_cs = _linkage.side_force_tan3(F_P, tan3, p[C_MU])  # Eqs. 19-20
-    F_w = _linkage.wheel_force_tan3(F_P, G, tan3, p[C_MU])  # Eqs. 30, 33
+    F_cs, F_w = _linkage.side_and_wheel_force(F_P, G, tan3, p[C_MU])  # Eqs. 19-20, 30, 33
     F_stop = _linkage.stop_force(w, wd, p[C_LJA], p[C_LRE], p[C_KSTOP], p[C_CSTOP], p[C_DSTOP])  # MODEL.md 6
-    acc = (F_w + F_stop) / p[C_MS] - p[C_G]  # Eq. 35
-    return acc, F_cs, w, F_k, F_c, G, F_stop, OK
+    acc = (F_w + F_stop) * p[C_IMS] - p[C_G]  # Eq. 35
+    # The piece of the law (the integrator's substeps): on a stop a stiff piece (negative), else the stroke.
+    stop = _linkage.stop_regime(w, F_stop, p[C_LJA], p[C_LRE], p[C_DSTOP])
+    regime = -stop if stop != _linkage.STOP_FREE else (1 if wd > 0.0 else 0)
+    return acc, F_cs, w, F_k, F_c, G, F_stop, OK, regime
+
+
+@njit
+def isu_forces(t, xs, vs, p, tab_lnp):
+    """:func:`isu_law` at time t [s] from phase 0 (the same tuple)."""
+    om = p[C_OMEGA]
+    return isu_law(np.sin(om * t), np.cos(om * t), xs, vs, p, tab_lnp)
 
 
 #: The integrator of the ISU model, cached on disk under the hash of the modules of the law.
-ISU = Integrator(isu_forces, sources=(_kin, _gas, _damper, _linkage, sys.modules[__name__],
+ISU = Integrator(isu_law, sources=(_kin, _gas, _damper, _linkage, sys.modules[__name__],
                                       sys.modules[__package__ + ".columns"], sys.modules[__package__ + ".results"]))

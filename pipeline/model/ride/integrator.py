@@ -4,6 +4,23 @@ The step divides the forcing period exactly; a whole batch of designs x
 conditions is integrated in one call, period by period, writing per-period
 statistics (:data:`~.columns.STATS`) and the state at each period's end.
 
+A force law is piecewise smooth: it reports which piece (``regime``) a state
+is on, negative for a stiff piece (the ISU: the stroke of the damper between
+the stops, and on a stop its damping ramp, past the ramp, or clamped). A
+step whose RK4 stages see more than one piece straddles a kink of the
+right-hand side, where RK4 loses its order, and a step on a stiff piece
+would need a shorter step: both are redone in ``nsub`` equal substeps (a
+step is refined whenever any of its stages touches a stiff piece, so the
+refinement does not switch on and off inside the stiff phase, which would
+make the Poincare map jump and foil the shooting's finite differences), and
+so is a step whose trial stages leave the model's reach (in
+:data:`SUBSTEPS`). The mean square of x_s'' is integrated with the state, by
+the RK4 weights of each (sub)step's stages (as the quadrature of x_s''^2 as a
+third state would be: a sum of samples would lose its order at every kink
+whatever the substeps); the extremes are taken over every (sub)step's end
+sample, the peaks of |x_s''| and |F_cs| refined between equally spaced
+samples (:func:`_refined_peak`).
+
 The stepping functions are written once below as plain templates that call a
 global ``forces``; :class:`Integrator` compiles one copy of them per force law,
 with ``forces`` (and the copies' own ``_rk4``, ``_step``) bound in a namespace
@@ -22,6 +39,7 @@ import types
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 
 from .columns import C_LJA, C_LRE, C_OMEGA, S_MEANSQ, S_PEAKACC, S_PEN, S_SIDE, S_STOPF, S_WMAX, S_WMIN
 from .. import linkage as _linkage
@@ -34,10 +52,13 @@ SOURCE_HASH_CHARS = 12  # Hex digits of the sources' hash in the cache files' na
 class Integrator:
     """Compiled RK4 stepping and period driver around a force law.
 
-    ``forces(t, xs, vs, p, tab_lnp)`` must be a numba dispatcher returning
-    (acc, F_cs, w, F_k, F_c, G, F_stop, code) like :func:`~.forces.isu_forces`.
-    The ISU model uses :data:`~.forces.ISU`; the tests build one around a
-    linear spring-damper to check the integrator and the steady-state driver
+    ``forces(sin_phase, cos_phase, xs, vs, p, tab_lnp)`` must be a numba
+    dispatcher returning (acc, F_cs, w, F_k, F_c, G, F_stop, code, regime)
+    like :func:`~.forces.isu_law`, the road's phase 2 pi f t given by its
+    sine and cosine: ``code`` != OK for a state the model cannot
+    represent, ``regime`` the piece of a piecewise law the state is in. The
+    ISU model uses :data:`~.forces.ISU`; the tests build one around a linear
+    spring-damper to check the integrator and the steady-state driver
     against a closed-form solution.
 
     Parameters
@@ -51,12 +72,10 @@ class Integrator:
 
     Attributes
     ----------
-    rk4, step : numba dispatchers
-        One RK4 step, and one step redone in substeps near the reach.
     advance : numba dispatcher
-        ``advance(Y, P, nper, nsteps, tab_lnp, stats, Yend, status)``, see :func:`_advance`.
+        ``advance(Y, P, nper, nsteps, nsub, tab_lnp, stats, Yend, status)``, see :func:`_advance`.
     trajectory : numba dispatcher
-        ``trajectory(y0, p, nsteps, nper, tab_lnp) -> (out, code)``, see :func:`_trajectory`.
+        ``trajectory(y0, p, nsteps, nper, nsub, tab_lnp) -> (out, code)``, see :func:`_trajectory`.
     """
 
     def __init__(self, forces, sources=None):
@@ -65,8 +84,8 @@ class Integrator:
         tag = _source_hash(sources + (inspect.getmodule(_advance),)) if cache else "nocache"
         ns = dict(globals())
         ns["forces"] = forces
-        self.rk4 = ns["_rk4"] = _compile(_rk4, ns, tag, cache)
-        self.step = ns["_step"] = _compile(_step, ns, tag, cache)
+        for name in ("_rk4", "_step"):
+            ns[name] = _compile(globals()[name], ns, tag, cache)
         self.advance = _compile(_advance, ns, tag, cache)
         self.trajectory = _compile(_trajectory, ns, tag, cache)
 
@@ -87,53 +106,152 @@ def _compile(template, namespace, tag, cache):
     return njit(cache=cache)(fn)
 
 
+# Entries of the force law's tuple.
+F_ACC, F_SIDE, F_W, F_SPRING, F_DAMPER, F_G, F_STOP, F_CODE, F_REGIME = range(9)
+
+# Running statistics of a period (the array ``st`` of the kernel): sums and extremes, then the last samples.
+(R_SQ, R_PEAK, R_SIDE, R_WMIN, R_WMAX, R_STOPF,  # integral of x_s''^2 [m^2/s^3], peaks, extremes
+ R_A2, R_A1, R_C2, R_C1,  # |x_s''| and |F_cs| two samples and one sample back (-1: none)
+ R_H1) = range(11)  # spacing code of the last interval (-1: none)
+N_RUN = 11
+MAIN_STEP, SUBSTEP = 0.0, 1.0  # spacing codes
+
+
+@register_jitable
+def _refined_peak(y0, y1, y2):
+    """Largest value of the parabola through (-1, y0), (0, y1), (1, y2) when y1 is the middle maximum, else y1."""
+    curv = 2.0 * y1 - y0 - y2
+    if y0 < 0.0 or y1 < y0 or y1 < y2 or curv <= 0.0:
+        return y1
+    return y1 + (y2 - y0) ** 2 / (8.0 * curv)
+
+
+@register_jitable
+def _first_sample(st, f):
+    """Start the running statistics of a call at the sample f (no samples before it)."""
+    st[R_A2] = -1.0
+    st[R_C2] = -1.0
+    st[R_A1] = abs(f[F_ACC])
+    st[R_C1] = abs(f[F_SIDE])
+    st[R_H1] = -1.0
+
+
+@register_jitable
+def _period_start(st, f):
+    """Reset the period's sums and extremes to the period's first sample f (the last period's last)."""
+    st[R_SQ] = 0.0
+    st[R_PEAK] = abs(f[F_ACC])
+    st[R_SIDE] = abs(f[F_SIDE])
+    st[R_WMIN] = f[F_W]
+    st[R_WMAX] = f[F_W]
+    st[R_STOPF] = abs(f[F_STOP])
+
+
+@register_jitable
+def _sample(st, f, code):
+    """Add the sample f, at spacing ``code`` from the last one, to the running extremes."""
+    aa = abs(f[F_ACC])
+    c = abs(f[F_SIDE])
+    if code == st[R_H1]:  # the last sample lies between two equally spaced neighbours
+        st[R_PEAK] = max(st[R_PEAK], _refined_peak(st[R_A2], st[R_A1], aa))
+        st[R_SIDE] = max(st[R_SIDE], _refined_peak(st[R_C2], st[R_C1], c))
+    st[R_PEAK] = max(st[R_PEAK], aa)
+    st[R_SIDE] = max(st[R_SIDE], c)
+    st[R_WMIN] = min(st[R_WMIN], f[F_W])
+    st[R_WMAX] = max(st[R_WMAX], f[F_W])
+    st[R_STOPF] = max(st[R_STOPF], abs(f[F_STOP]))
+    st[R_A2] = st[R_A1]
+    st[R_A1] = aa
+    st[R_C2] = st[R_C1]
+    st[R_C1] = c
+    st[R_H1] = code
+
+
+@register_jitable
+def _phase_table(N):
+    """sin and cos of the road's phase at every half step of a period of N steps, shape (2N + 1, 2)."""
+    ph = np.empty((2 * N + 1, 2))
+    for j in range(2 * N + 1):
+        ph[j, 0] = np.sin(np.pi * j / N)
+        ph[j, 1] = np.cos(np.pi * j / N)
+    return ph
+
+
 # -- templates: compiled per force law by Integrator, never called as Python --------------
 # ``forces``, ``_rk4`` and ``_step`` are bound in each copy's namespace.
 
-def _rk4(t, xs, vs, dt, p, tab_lnp):
-    """One classical RK4 step; returns (xs, vs, code) with code != 0 if a trial stage failed."""
-    a1 = forces(t, xs, vs, p, tab_lnp)  # noqa: F821 (bound by Integrator)
-    h2 = 0.5 * dt
-    a2 = forces(t + h2, xs + h2 * vs, vs + h2 * a1[0], p, tab_lnp)  # noqa: F821
-    if a2[7] != OK:
-        return xs, vs, a2[7]
-    v2 = vs + h2 * a1[0]
-    a3 = forces(t + h2, xs + h2 * v2, vs + h2 * a2[0], p, tab_lnp)  # noqa: F821
-    if a3[7] != OK:
-        return xs, vs, a3[7]
-    v3 = vs + h2 * a2[0]
-    a4 = forces(t + dt, xs + dt * v3, vs + dt * a3[0], p, tab_lnp)  # noqa: F821
-    if a4[7] != OK:
-        return xs, vs, a4[7]
-    v4 = vs + dt * a3[0]
-    xn = xs + dt / 6.0 * (vs + 2.0 * v2 + 2.0 * v3 + v4)
-    vn = vs + dt / 6.0 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
-    return xn, vn, OK
+def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tab_lnp):
+    """One classical RK4 step from (xs, vs), whose forces f0 are known, to the road phases (sin, cos) given.
 
-
-def _step(t, xs, vs, dt, p, tab_lnp):
-    """RK4 step, redone in substeps if a trial stage leaves the model's reach.
-
-    Returns (xs, vs, code); code != 0 only when the trajectory itself (a
-    substep's starting point) or a substep's trial stages leave the reach.
+    (snh, csh) is the road's phase half a step on, (sn1, cs1) a step on.
+    Returns (xs, vs, code, kink, sq): code != 0 if a trial stage left the
+    reach, kink when a stage is in another regime than the start or the
+    start is on a stiff piece (negative regime), sq the
+    step's integral of x_s''^2 by the RK4 weights [m^2/s^3].
     """
-    xn, vn, code = _rk4(t, xs, vs, dt, p, tab_lnp)  # noqa: F821
+    a1 = f0[F_ACC]
+    h2 = 0.5 * dt
+    s2 = forces(snh, csh, xs + h2 * vs, vs + h2 * a1, p, tab_lnp)  # noqa: F821 (bound by Integrator)
+    if s2[F_CODE] != OK:
+        return xs, vs, s2[F_CODE], True, 0.0
+    v2 = vs + h2 * a1
+    s3 = forces(snh, csh, xs + h2 * v2, vs + h2 * s2[F_ACC], p, tab_lnp)  # noqa: F821
+    if s3[F_CODE] != OK:
+        return xs, vs, s3[F_CODE], True, 0.0
+    v3 = vs + h2 * s2[F_ACC]
+    s4 = forces(sn1, cs1, xs + dt * v3, vs + dt * s3[F_ACC], p, tab_lnp)  # noqa: F821
+    if s4[F_CODE] != OK:
+        return xs, vs, s4[F_CODE], True, 0.0
+    v4 = vs + dt * s3[F_ACC]
+    xn = xs + dt / 6.0 * (vs + 2.0 * v2 + 2.0 * v3 + v4)
+    vn = vs + dt / 6.0 * (a1 + 2.0 * s2[F_ACC] + 2.0 * s3[F_ACC] + s4[F_ACC])
+    sq = dt / 6.0 * (a1 * a1 + 2.0 * s2[F_ACC] ** 2 + 2.0 * s3[F_ACC] ** 2 + s4[F_ACC] ** 2)
+    r = f0[F_REGIME]
+    kink = s2[F_REGIME] != r or s3[F_REGIME] != r or s4[F_REGIME] != r or r < 0
+    return xn, vn, OK, kink, sq
+
+
+def _step(s, xs, vs, dt, f0, ph, nsub, p, tab_lnp, st):
+    """Step s of a period (dt, phase table ph) from (xs, vs) with forces f0; every end sample goes into ``st``.
+
+    The step is redone in ``nsub`` substeps (if ``nsub`` > 1) when it
+    straddles a change of regime, and in :data:`SUBSTEPS` when a trial stage
+    leaves the model's reach. Returns (xs, vs, code, f): code != 0 only when
+    the trajectory itself (a substep's end) or a substep's trial stages leave
+    the reach; f the forces at the end.
+    """
+    xn, vn, code, kink, sq = _rk4(xs, vs, dt, f0, ph[2 * s + 1, 0], ph[2 * s + 1, 1],  # noqa: F821
+                                  ph[2 * s + 2, 0], ph[2 * s + 2, 1], p, tab_lnp)
     if code == OK:
-        return xn, vn, OK
-    hs = dt / SUBSTEPS
-    for m in range(SUBSTEPS):
-        ts = t + m * hs
-        if m > 0:
-            chk = forces(ts, xs, vs, p, tab_lnp)  # noqa: F821
-            if chk[7] != OK:
-                return xs, vs, chk[7]
-        xs, vs, code = _rk4(ts, xs, vs, hs, p, tab_lnp)  # noqa: F821
+        f1 = forces(ph[2 * s + 2, 0], ph[2 * s + 2, 1], xn, vn, p, tab_lnp)  # noqa: F821
+        if f1[F_CODE] != OK:
+            return xn, vn, f1[F_CODE], f1
+        if nsub <= 1 or not (kink or f1[F_REGIME] != f0[F_REGIME] or f1[F_REGIME] < 0):
+            st[R_SQ] += sq
+            _sample(st, f1, MAIN_STEP)
+            return xn, vn, OK, f1
+    m = nsub if code == OK else max(nsub, SUBSTEPS)
+    hs = dt / m
+    om = p[C_OMEGA]
+    f = f0
+    for j in range(m):
+        th = om * (s * dt + j * hs)
+        last = j == m - 1
+        sn1 = ph[2 * s + 2, 0] if last else np.sin(th + om * hs)
+        cs1 = ph[2 * s + 2, 1] if last else np.cos(th + om * hs)
+        xs, vs, code, kink, sq = _rk4(xs, vs, hs, f, np.sin(th + 0.5 * om * hs), np.cos(th + 0.5 * om * hs),  # noqa: F821
+                                      sn1, cs1, p, tab_lnp)
         if code != OK:
-            return xs, vs, code
-    return xs, vs, OK
+            return xs, vs, code, f
+        f = forces(sn1, cs1, xs, vs, p, tab_lnp)  # noqa: F821
+        if f[F_CODE] != OK:
+            return xs, vs, f[F_CODE], f
+        st[R_SQ] += sq
+        _sample(st, f, SUBSTEP)
+    return xs, vs, OK, f
 
 
-def _advance(Y, P, nper, nsteps, tab_lnp, stats, Yend, status):
+def _advance(Y, P, nper, nsteps, nsub, tab_lnp, stats, Yend, status):
     """Integrate each simulation ``nper[i]`` forcing periods from phase 0.
 
     Parameters
@@ -144,6 +262,9 @@ def _advance(Y, P, nper, nsteps, tab_lnp, stats, Yend, status):
         Parameter rows.
     nper, nsteps : ndarray of int, shape (n,)
         Periods to integrate (0 skips the row) and RK4 steps per period.
+    nsub : ndarray of int, shape (n,)
+        Substeps of a step that straddles a change of the law's regime or
+        touches a stiff piece (1: none).
     tab_lnp : ndarray, shape (n_tables, n_points)
         ln P of the reference-EOS tables (a dummy row when none is used).
     stats : ndarray, shape (n, max(nper), N_STATS)
@@ -155,84 +276,76 @@ def _advance(Y, P, nper, nsteps, tab_lnp, stats, Yend, status):
         rows with a nonzero status are skipped.
     """
     n = Y.shape[0]
+    st = np.empty(N_RUN)
+    ph = _phase_table(1)
     for i in range(n):
         if nper[i] == 0 or status[i] != OK:
             continue
         p = P[i]
         N = nsteps[i]
+        m = nsub[i]
+        if ph.shape[0] != 2 * N + 1:
+            ph = _phase_table(N)
         dt = 2.0 * np.pi / p[C_OMEGA] / N
         xs = Y[i, 0]
         vs = Y[i, 1]
+        f = forces(0.0, 1.0, xs, vs, p, tab_lnp)  # noqa: F821
+        if f[F_CODE] != OK:
+            status[i] = f[F_CODE]
+            continue
+        _first_sample(st, f)
         for k in range(nper[i]):
-            sq = 0.0
-            peak = 0.0
-            side = 0.0
-            wmin = np.inf
-            wmax = -np.inf
-            stopf = 0.0
+            _period_start(st, f)
             for s in range(N):
-                t = s * dt
-                f = forces(t, xs, vs, p, tab_lnp)  # noqa: F821
-                if f[7] != OK:
-                    status[i] = f[7]
-                    break
-                acc = f[0]
-                sq += acc * acc
-                peak = max(peak, abs(acc))
-                side = max(side, abs(f[1]))
-                wmin = min(wmin, f[2])
-                wmax = max(wmax, f[2])
-                stopf = max(stopf, abs(f[6]))
-                xs, vs, code = _step(t, xs, vs, dt, p, tab_lnp)  # noqa: F821
+                xs, vs, code, f = _step(s, xs, vs, dt, f, ph, m, p, tab_lnp, st)  # noqa: F821
                 if code != OK:
                     status[i] = code
                     break
             if status[i] != OK:
                 break
-            stats[i, k, S_MEANSQ] = sq / N
-            stats[i, k, S_PEAKACC] = peak
-            stats[i, k, S_SIDE] = side
-            stats[i, k, S_WMIN] = wmin
-            stats[i, k, S_WMAX] = wmax
+            stats[i, k, S_MEANSQ] = st[R_SQ] / (N * dt)
+            stats[i, k, S_PEAKACC] = st[R_PEAK]
+            stats[i, k, S_SIDE] = st[R_SIDE]
+            stats[i, k, S_WMIN] = st[R_WMIN]
+            stats[i, k, S_WMAX] = st[R_WMAX]
             # The deepest travel past either stop: at the period's extremes of w.
-            stats[i, k, S_PEN] = max(_linkage.stop_penetration(wmax, p[C_LJA], p[C_LRE]),
-                                     _linkage.stop_penetration(wmin, p[C_LJA], p[C_LRE]))
-            stats[i, k, S_STOPF] = stopf
+            stats[i, k, S_PEN] = max(_linkage.stop_penetration(st[R_WMAX], p[C_LJA], p[C_LRE]),
+                                     _linkage.stop_penetration(st[R_WMIN], p[C_LJA], p[C_LRE]))
+            stats[i, k, S_STOPF] = st[R_STOPF]
             Yend[i, k, 0] = xs
             Yend[i, k, 1] = vs
         Y[i, 0] = xs
         Y[i, 1] = vs
 
 
-def _trajectory(y0, p, nsteps, nper, tab_lnp):
+def _trajectory(y0, p, nsteps, nper, nsub, tab_lnp):
     """Time history of one simulation over ``nper`` periods from state y0 at phase 0.
 
     Returns an array of shape (nper * nsteps + 1, 9): t, x_s, x_s', w, acc,
-    F_cs, F_k, F_c, G (the last row at the end time), and the status code.
+    F_cs, F_k, F_c, G at every step (substeps are not recorded; the last row
+    at the end time), and the status code.
     """
     dt = 2.0 * np.pi / p[C_OMEGA] / nsteps
+    ph = _phase_table(nsteps)
     out = np.full((nper * nsteps + 1, 9), np.nan)
+    st = np.zeros(N_RUN)
     xs = y0[0]
     vs = y0[1]
-    code = OK
+    f = forces(0.0, 1.0, xs, vs, p, tab_lnp)  # noqa: F821
+    code = f[F_CODE]
     for k in range(nper * nsteps + 1):
-        t = (k % nsteps) * dt
-        f = forces(t, xs, vs, p, tab_lnp)  # noqa: F821
         out[k, 0] = k * dt
         out[k, 1] = xs
         out[k, 2] = vs
-        if f[7] != OK:
-            code = f[7]
-            break
-        out[k, 3] = f[2]
-        out[k, 4] = f[0]
-        out[k, 5] = f[1]
-        out[k, 6] = f[3]
-        out[k, 7] = f[4]
-        out[k, 8] = f[5]
-        if k == nper * nsteps:
-            break
-        xs, vs, code = _step(t, xs, vs, dt, p, tab_lnp)  # noqa: F821
         if code != OK:
             break
+        out[k, 3] = f[F_W]
+        out[k, 4] = f[F_ACC]
+        out[k, 5] = f[F_SIDE]
+        out[k, 6] = f[F_SPRING]
+        out[k, 7] = f[F_DAMPER]
+        out[k, 8] = f[F_G]
+        if k == nper * nsteps:
+            break
+        xs, vs, code, f = _step(k % nsteps, xs, vs, dt, f, ph, nsub, p, tab_lnp, st)  # noqa: F821
     return out, code

@@ -65,7 +65,20 @@ def reasons(codes):
 
 @dataclass(frozen=True)
 class RideSettings:
-    """Numerical settings of the ride simulation.
+    """Numerical settings of the ride simulation, and the starts of each condition.
+
+    The defaults are measured (``benchmarks/step_size.py``: RMS, peaks and
+    side force of 75 steady states, 16 of them on a stop, against a 0.125 ms
+    reference). RK4 is resolved far beyond the study's 0.1 %: the step is
+    the largest that keeps every RMS within 1e-4 of the reference, 10 ms
+    (RMS within 6e-5, peak acceleration 7e-4, side force 4e-5; 12 ms
+    exceeds 1e-4), where it used to be 1 ms with at least 200 steps per
+    period, because the steps that touch a stop or straddle a kink of the
+    law are taken in substeps of at most ``contact_step`` = 0.5 ms (0.75 ms
+    exceeds 1e-4 at any step). The window is 2 orbits: its figures agree
+    with 5 orbits' to 4e-11 (one orbit misses the refinement of its first
+    sample's peak, 2e-4). ``min_steps_per_period`` is only a floor for
+    frequencies above 3 Hz.
 
     Attributes
     ----------
@@ -75,7 +88,7 @@ class RideSettings:
     min_steps_per_period : int
         Fewest steps per forcing period.
     max_time : float
-        Cap on the simulated time before a simulation is ``failed`` [s].
+        Cap on the simulated time of the start from rest [s] (either reading).
     max_orbit : int
         Longest orbit searched, in forcing periods.
     window_orbits : int
@@ -91,20 +104,44 @@ class RideSettings:
         Scaled k-periodic residual below which shooting is tried.
     min_periods : int
         Periods integrated before any convergence check.
+    contact_step : float
+        Largest substep [s] of an RK4 step that touches a travel stop or
+        straddles a kink of the law (:mod:`.integrator`); a value of at least
+        the step turns this refinement off.
+    start_travel : tuple of float
+        Wheel travel of the starts at phase 0 (MODEL.md section 6.1), as
+        fractions of the travel to the stop on that side, in -1..1: -1 is full
+        rebound (w0 = L_RE), 0.5 half-way to full jounce (w0 = L_JA / 2).
+        Must contain 0 (the start from rest).
+    start_velocity : tuple of float
+        Body velocity x_s'(0) of the starts [m/s]; must contain 0. Every
+        travel is combined with every velocity; x_s(0) = -w0.
+    start_max_time : float
+        Cap on the simulated time of every start but the start from rest [s].
+    early_assignment : bool
+        Let a start that comes near an orbit already found for its condition
+        stop and be assigned to it (same orbits and basin shares, less work).
     """
 
-    max_step: float = 1e-3
-    min_steps_per_period: int = 200
+    max_step: float = 1e-2
+    min_steps_per_period: int = 32
     max_time: float = 300.0
     max_orbit: int = 8
-    window_orbits: int = 5
+    window_orbits: int = 2
     rms_rtol: float = 1e-4
     state_tol: float = 1e-6
     shooting: bool = True
     shooting_trigger: float = 2e-2
     min_periods: int = 4
+    contact_step: float = 5e-4
+    start_travel: tuple = (-1.0, -0.5, 0.0, 0.25, 0.5)
+    start_velocity: tuple = (-0.5, 0.0, 0.5)
+    start_max_time: float = 150.0
+    early_assignment: bool = True
 
     def __post_init__(self):
+        object.__setattr__(self, "start_travel", tuple(float(x) for x in self.start_travel))
+        object.__setattr__(self, "start_velocity", tuple(float(x) for x in self.start_velocity))
         checks = {
             "max_step": self.max_step > 0,
             "min_steps_per_period": self.min_steps_per_period >= 8,
@@ -115,16 +152,46 @@ class RideSettings:
             "state_tol": 0 < self.state_tol < 1,
             "shooting_trigger": self.shooting_trigger > 0,
             "min_periods": self.min_periods >= 2,
+            "start_max_time": self.start_max_time > 0,
+            "contact_step": self.contact_step > 0,
         }
         for name, ok in checks.items():
             if not ok:
                 raise ValueError(f"ride setting {name}={getattr(self, name)!r} is out of range")
+        for name, allowed in (("start_travel", "fractions in -1..1"), ("start_velocity", "finite velocities [m/s]")):
+            v = getattr(self, name)
+            if (0.0 not in v or len(set(v)) != len(v) or not all(np.isfinite(v))
+                    or (name == "start_travel" and not all(-1.0 <= x <= 1.0 for x in v))):
+                raise ValueError(f"ride setting {name}={v!r}: must be distinct {allowed}, 0 among them "
+                                 f"(the start from rest)")
+
+    def substeps_per_step(self, frequency):
+        """Substeps of a refined step at ``frequency`` [Hz] (int array, 1: no refinement)."""
+        step = 1.0 / (np.asarray(frequency, dtype=float) * self.steps_per_period(frequency))
+        return np.maximum(np.ceil(step / self.contact_step - STEP_ROUNDING), 1).astype(np.int64)
+
+    def start_states(self, L_JA, L_RE):
+        """The grid of starts: (w0 [m], x_s'(0) [m/s]) arrays, travel-major, and the index of the start from rest.
+
+        Parameters
+        ----------
+        L_JA, L_RE : float
+            Travel to full jounce (> 0) and full rebound (< 0) [m].
+        """
+        frac = np.array(self.start_travel)
+        w0 = np.where(frac < 0, -frac * L_RE, frac * L_JA)
+        W, V = np.meshgrid(w0, np.array(self.start_velocity), indexing="ij")
+        rest = int(np.flatnonzero((W.ravel() == 0.0) & (V.ravel() == 0.0))[0])
+        return W.ravel(), V.ravel(), rest
 
     def steps_per_period(self, frequency):
         """RK4 steps per forcing period at ``frequency`` [Hz] (int array)."""
         f = np.asarray(frequency, dtype=float)
-        return np.maximum(self.min_steps_per_period, np.ceil(1.0 / (f * self.max_step))).astype(np.int64)
+        per_step = np.ceil(1.0 / (f * self.max_step) - STEP_ROUNDING)  # 1 Hz at 10 ms: 100 steps, not 101
+        return np.maximum(self.min_steps_per_period, per_step).astype(np.int64)
 
+
+STEP_ROUNDING = 1e-9  # Step counts are ceilings of ratios that may be a rounding error above an integer.
 
 RESULT_FIELDS = ("rms_acceleration", "peak_acceleration", "max_side_force", "travel_min",
                  "travel_max", "stop_penetration", "stop_force_peak")
@@ -151,13 +218,18 @@ class RideResult:
     stop_penetration, stop_force_peak : ndarray
         Largest travel past a stop [m] and peak stop force [N].
     orbit_periods : ndarray of int
-        Orbit length k in forcing periods (0 when failed).
+        Orbit length k in forcing periods (0 for a non-periodic steady state
+        and when failed).
     settle_time : ndarray
-        Simulated time before the window starts [s].
+        Simulated time before the window starts [s] (a non-periodic run's
+        length; an early-assigned start's time of assignment).
     method : ndarray of str
-        ``"forward"`` or ``"shooting"``: how the periodic state was found.
+        How the steady state was found: ``"forward"``, ``"shooting"``,
+        ``"assigned"`` (early assignment to an orbit another start found) or
+        ``"non_periodic"`` (none within the cap: figures over the last periods).
     periodic_state : ndarray, shape (n, 2)
-        State (x_s [m], x_s' [m/s]) at phase 0 at the start of the window.
+        State (x_s [m], x_s' [m/s]) at phase 0 at the start of the window
+        (of the last periods read, when non-periodic).
     """
 
     status: np.ndarray
@@ -182,6 +254,10 @@ class RideResult:
     def reason(self):
         """Reason of each simulation (object array of str): the code's lower-case name, ``""`` when ok."""
         return reasons(self.status_code)
+
+    def take(self, idx):
+        """The entries ``idx`` (int or bool array) as a new RideResult."""
+        return RideResult(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
     def to_dict(self, i):
         """Entry i as a dict of plain Python values (with its ``reason``)."""

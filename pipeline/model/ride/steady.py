@@ -1,28 +1,34 @@
-"""The steady-state driver: every simulation of a batch to its periodic steady state.
+"""The steady-state driver: every simulation of a batch to its steady state.
 
-Each simulation starts at rest at the static position (w = 0, x_s' = 0) with
-the full amplitude from t = 0 and is integrated period by period. After every
-period the driver looks, for all simulations at once, for the periodic steady
-state of the Poincare map (state at phase 0), of orbit length k = 1..8
-forcing periods:
+Each simulation starts from its own state at phase 0 of the road (q = 0; by
+default at rest at the static position, w = 0, x_s' = 0) with the full
+amplitude from t = 0 and is integrated period by period (several periods per
+round once a run is long). After every round the driver looks, for all
+simulations at once, for the periodic steady state of the Poincare map (state
+at phase 0), of orbit length k = 1..8 forcing periods:
 
 - *forward convergence*: the state repeats with period k and the remaining
   distance to the fixed point, extrapolated from the contraction between
   successive orbits, is below ``state_tol`` (scaled by A and A 2 pi f), and the
   per-period RMS repeats with period k to ``rms_rtol``;
-- *shooting* (``shooting=True``, default): once the trajectory has come near a
-  k-periodic state and contracts towards it, Newton's method on the k-period
-  map (finite-difference Jacobian) finds that fixed point; it is accepted only
-  if it is stable (spectral radius of the Jacobian below one) and near the
-  trajectory, so it is the orbit the start from rest reaches, found without
-  waiting out a lightly damped transient.
+- *shooting* (``shooting=True``, default; :mod:`.shooting`): once the
+  trajectory has come near a k-periodic state and contracts towards it,
+  Newton's method on the k-period map finds that fixed point;
+- *early assignment* (``early_assignment=True`` and rows grouped by condition,
+  MODEL.md section 6.1): a start whose phase-0 state comes within
+  :data:`ASSIGN_TOL` of an orbit already found for the same condition, closer
+  than a round before, is assigned to it; a start whose periodic state agrees
+  with a known orbit's to :data:`SAME_ORBIT_TOL` takes that orbit's window.
 
 The reported figures are taken over a window of ``window_orbits`` whole orbits
 integrated from the periodic state, and that window must itself repeat with
-period k. A simulation that leaves the linkage's reach (arm at the vertical,
-rod unable to close the loop), compresses the gas to zero volume or leaves the
-reference table, or finds no periodic state within ``max_time`` simulated
-seconds is ``failed``, with a status code, a message and no numbers.
+period k (else the run goes on). A run that finds no periodic state within its
+cap but stays within the reach has reached a non-periodic steady state: orbit
+length 0, figures over its last :data:`NONPERIODIC_PERIODS` periods. A
+simulation that leaves the linkage's reach (arm at the vertical, rod unable to
+close the loop), compresses the gas to zero volume or leaves the reference
+table, or whose cap is too short to read it, is ``failed``, with a status code,
+a message and no numbers.
 """
 from __future__ import annotations
 
@@ -35,50 +41,66 @@ from .columns import C_AMP, C_OMEGA, N_STATS, S_MEANSQ, S_PEAKACC, S_PEN, S_SIDE
 from .forces import ISU
 from .integrator import Integrator
 from .results import INVALID_DESIGN, NO_PERIODIC, OK, RESULT_FIELDS, STATUS_MESSAGES, RideResult, RideSettings
+from .shooting import minimal_period, shoot
 
-SHOOT_ITERATIONS = 8  # Newton iterations on the k-period map.
-SHOOT_DELTA = 1e-7  # Scaled finite-difference step of the shooting Jacobian.
-SHOOT_RESIDUAL = 1e-10  # Scaled residual at which a shooting solution has converged.
-SHOOT_REACH = 0.2  # Largest scaled distance of an accepted shooting solution from the trajectory.
+NONPERIODIC_PERIODS = 20  # Forcing periods a non-periodic steady state is read over (MODEL.md section 6.1).
+SAME_ORBIT_TOL = 1e-3  # Scaled distance of phase-0 states on one orbit (MODEL.md section 6.1).
+ASSIGN_TOL = 1e-2  # Scaled distance from a known stable orbit at which a start is assigned to it.
+SHOOT_RETRY_GAIN = 4.0  # A rejected row shoots again once this many times nearer to a k-periodic state ...
+ASSIGN_MULTIPLIER = 0.9  # Largest Floquet multiplier [-] of a known orbit a start may be assigned to on approach.
+ROUND_GROWTH = 16  # A run of c periods advances c // ROUND_GROWTH periods per round ...
+MAX_ROUND = 8  # ... at most this many.
 
 
 class _History:
-    """Per-simulation history of phase-0 states and per-period RMS."""
+    """Ring buffer of each simulation's last phase-0 states and per-period statistics.
 
-    def __init__(self, m, maxp):
-        self.S = np.zeros((m, maxp + 1, 2))
-        self.R = np.zeros((m, maxp + 1))
+    Entry j is the state after period j (entry 0 the start), with the
+    statistics of period j; ``count`` is the number of periods run.
+    """
+
+    def __init__(self, y0, depth):
+        m = len(y0)
+        self.depth = depth
+        self.S = np.zeros((m, depth, 2))
+        self.S[:, 0] = y0
+        self.stats = np.zeros((m, depth, N_STATS))
         self.count = np.zeros(m, dtype=np.int64)
 
     def push(self, idx, Yend, stats, nper):
-        for r, i in enumerate(idx):
-            c = self.count[i]
-            k = nper[r]
-            self.S[i, c + 1:c + 1 + k] = Yend[r, :k]
-            self.R[i, c + 1:c + 1 + k] = np.sqrt(stats[r, :k, S_MEANSQ])
-            self.count[i] += k
+        for j in range(int(nper.max(initial=0))):
+            has = nper > j
+            rows = idx[has]
+            pos = (self.count[rows] + 1 + j) % self.depth
+            self.S[rows, pos] = Yend[has, j]
+            self.stats[rows, pos] = stats[has, j]
+        self.count[idx] += nper
+
+    def states(self, idx, j):
+        """States after periods j (shape (len(idx), ...) of absolute period numbers)."""
+        return self.S[idx.reshape((-1,) + (1,) * (j.ndim - 1)), j % self.depth]
+
+    def rms(self, idx, j):
+        """Per-period RMS of periods j."""
+        return np.sqrt(self.stats[idx.reshape((-1,) + (1,) * (j.ndim - 1)), j % self.depth, S_MEANSQ])
 
 
 def _orbit_check(hist, idx, P, k, settings):
     """Convergence test of orbit length k for rows idx.
 
-    Returns (converged, near, e_now): converged by the forward criterion; near
-    means the trajectory contracts towards a k-periodic state within the
-    shooting trigger.
+    Returns (converged, near, e_now): converged by the forward criterion;
+    near means the trajectory contracts towards a k-periodic state within the
+    shooting trigger; e_now the scaled k-periodic residual.
     """
     c = hist.count[idx]
     enough = c >= max(settings.min_periods, 3 * k)
     cc = np.where(enough, c, 3 * k)
-    lag = np.arange(k)[None, :]
-    a = cc[:, None] - lag
-    S = hist.S[idx]
-    R = hist.R[idx]
-    r_ = np.arange(len(idx))[:, None]
+    a = cc[:, None] - np.arange(k)[None, :]
     scale_x = P[idx, C_AMP][:, None]
     scale_v = (P[idx, C_AMP] * P[idx, C_OMEGA])[:, None]
 
     def res(j):
-        d = S[r_, j] - S[r_, j - k]
+        d = hist.states(idx, j) - hist.states(idx, j - k)
         return np.maximum(np.abs(d[..., 0]) / scale_x, np.abs(d[..., 1]) / scale_v).max(axis=1)
 
     e_now = res(a)
@@ -87,272 +109,359 @@ def _orbit_check(hist, idx, P, k, settings):
         rho = np.where(e_prev > 0, e_now / e_prev, 0.0)
         remaining = np.where(rho < 1.0, e_now * (1.0 + rho / (1.0 - rho)), np.inf)
     tiny = e_now < 1e-12
-    rms_now = R[r_, a]
-    rms_prev = R[r_, a - k]
+    rms_now = hist.rms(idx, a)
+    rms_prev = hist.rms(idx, a - k)
     rms_ok = (np.abs(rms_now - rms_prev) <= settings.rms_rtol * np.maximum(rms_now, 1e-9)).all(axis=1)
     converged = enough & rms_ok & ((remaining <= settings.state_tol) | tiny)
     near = enough & (e_now < settings.shooting_trigger) & ((rho < 0.95) | (e_now < 1e-3))
     return converged, near, e_now
 
 
-def _shoot(y0, P_rows, k, nsteps, tables, integrator):
-    """Newton's method on the k-period map for rows starting at y0.
-
-    Returns (y, ok): the periodic state and whether it was accepted (converged,
-    stable and near y0).
-    """
-    m = len(y0)
-    scale = np.stack([P_rows[:, C_AMP], P_rows[:, C_AMP] * P_rows[:, C_OMEGA]], axis=1)
-    y = y0.copy()
-    ok = np.zeros(m, dtype=bool)
-    alive = np.ones(m, dtype=bool)
-    rad = np.full(m, np.inf)
-    delta = SHOOT_DELTA
-    for _ in range(SHOOT_ITERATIONS):
-        live = np.flatnonzero(alive & ~ok)
-        if live.size == 0:
-            break
-        L = live.size
-        Yb = np.concatenate([y[live], y[live] + np.array([1.0, 0.0]) * delta * scale[live],
-                             y[live] + np.array([0.0, 1.0]) * delta * scale[live]])
-        Pb = np.concatenate([P_rows[live]] * 3)
-        kb = np.concatenate([k[live]] * 3)
-        nb = np.concatenate([nsteps[live]] * 3)
-        maxk = int(kb.max())
-        stats = np.zeros((3 * L, maxk, N_STATS))
-        Yend = np.zeros((3 * L, maxk, 2))
-        status = np.zeros(3 * L, dtype=np.int64)
-        integrator.advance(Yb, Pb, kb, nb, tables, stats, Yend, status)
-        good = (status.reshape(3, L) == OK).all(axis=0)
-        phi = Yb[:L]
-        F = (phi - y[live]) / scale[live]
-        J = np.empty((L, 2, 2))
-        J[:, :, 0] = (Yb[L:2 * L] - phi) / scale[live] / delta
-        J[:, :, 1] = (Yb[2 * L:] - phi) / scale[live] / delta
-        eig = np.abs(np.linalg.eigvals(J)).max(axis=1)
-        rad[live] = eig
-        A = J - np.eye(2)[None]
-        det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
-        good &= np.abs(det) > 1e-12
-        dz = np.empty((L, 2))
-        safe = np.where(good, det, 1.0)
-        dz[:, 0] = -(A[:, 1, 1] * F[:, 0] - A[:, 0, 1] * F[:, 1]) / safe
-        dz[:, 1] = -(-A[:, 1, 0] * F[:, 0] + A[:, 0, 0] * F[:, 1]) / safe
-        res = np.abs(F).max(axis=1)
-        done = good & (res < SHOOT_RESIDUAL)
-        ok[live[done]] = True
-        step = ~done & good
-        y[live[step]] += dz[step] * scale[live[step]]
-        alive[live[~good]] = False
-        too_far = np.abs((y - y0) / scale).max(axis=1) > SHOOT_REACH
-        alive &= ~too_far
-    ok &= rad < 1.0 - 1e-9
-    ok &= np.abs((y - y0) / scale).max(axis=1) <= SHOOT_REACH
-    return y, ok
-
-
-def _minimal_period(states, p, k, tol):
-    """Smallest divisor d of k with which the window's phase-0 states repeat.
-
-    Shooting on the k-period map may land on an orbit of a shorter period
-    that divides k; the reported orbit length is the shortest one.
-    """
-    scale = np.array([p[C_AMP], p[C_AMP] * p[C_OMEGA]])
-    for d in range(1, k):
-        if k % d == 0 and np.abs((states[d:] - states[:-d]) / scale).max() <= 100 * tol:
-            return d
-    return k
-
-
-def _advance_rows(integrator, Y, P, status, rows, nper, nsteps, tables):
-    """Advance the simulations ``rows`` by ``nper`` periods, updating Y and status in place.
-
-    Returns the per-period statistics, end-of-period states and status of those rows.
-    """
-    stats = np.zeros((rows.size, int(nper.max()), N_STATS))
-    Yend = np.zeros((rows.size, int(nper.max()), 2))
-    st = status[rows].copy()
-    Yr = Y[rows].copy()
-    integrator.advance(Yr, P[rows], nper, nsteps[rows], tables, stats, Yend, st)
-    status[rows] = st
-    Y[rows] = Yr
-    return stats, Yend, st
+def _figures(s):
+    """RESULT_FIELDS over a block of per-period statistics, shape (periods, N_STATS)."""
+    return {"rms_acceleration": np.sqrt(s[:, S_MEANSQ].mean()), "peak_acceleration": s[:, S_PEAKACC].max(),
+            "max_side_force": s[:, S_SIDE].max(), "travel_min": s[:, S_WMIN].min(),
+            "travel_max": s[:, S_WMAX].max(), "stop_penetration": s[:, S_PEN].max(),
+            "stop_force_peak": s[:, S_STOPF].max()}
 
 
 @dataclass
 class _Run:
-    """State of a batch on its way to the periodic steady state (arrays per simulation)."""
+    """State of a batch on its way to the steady state (arrays per simulation)."""
 
     cases: Cases
     integrator: Integrator
     nsteps: np.ndarray  # RK4 steps per period
+    nsub: np.ndarray  # substeps of a step across a kink or on a stiff piece of the force law
     period: np.ndarray  # forcing period [s]
     maxp: np.ndarray  # cap on the periods integrated before the window
+    groups: np.ndarray  # condition of each row for early assignment (None: none)
     hist: _History
     status: np.ndarray  # status code
     converged_k: np.ndarray  # orbit length found (0: not yet)
-    method: np.ndarray  # "forward" or "shooting"
+    method: np.ndarray  # "forward", "shooting", "assigned" or "non_periodic"
+    done: np.ndarray  # figures final
     Y: np.ndarray  # state at phase 0, shape (m, 2)
+    fig: dict  # RESULT_FIELDS -> (m,)
+    periodic_state: np.ndarray  # (m, 2) phase-0 state at the start of the reported window
+    orbit_states: np.ndarray  # (m, max_orbit, 2) the orbit's k phase-0 states, NaN beyond k
+    settle: np.ndarray  # simulated time before the window / at assignment [s]
+    approach: np.ndarray  # distance from the nearest known orbit at the last round (early assignment)
+    rejected: np.ndarray  # windows that did not repeat
+    multiplier: np.ndarray  # largest Floquet multiplier of a shooting solution (NaN: not known)
 
     @classmethod
-    def start(cls, cases, settings, integrator):
-        """Every simulation at rest at the static position; pre-check failures are INVALID_DESIGN."""
+    def start(cls, cases, settings, integrator, y0, max_time, groups):
         m = len(cases.P)
         period = 1.0 / cases.frequency
-        maxp = np.maximum(np.ceil(settings.max_time / period).astype(np.int64), 1)
-        cap = max(int(maxp.max()), 3 * settings.max_orbit) + 2 * settings.max_orbit
+        maxp = np.maximum(np.ceil(max_time / period).astype(np.int64), 1)
+        nan = lambda *shape: np.full((m,) + shape, np.nan)
         return cls(cases=cases, integrator=integrator, nsteps=settings.steps_per_period(cases.frequency),
-                   period=period, maxp=maxp, hist=_History(m, cap),
+                   nsub=settings.substeps_per_step(cases.frequency),
+                   period=period, maxp=maxp, groups=groups,
+                   hist=_History(y0, max(NONPERIODIC_PERIODS, 3 * settings.max_orbit) + 2),
                    status=np.where(cases.status == "ok", OK, INVALID_DESIGN).astype(np.int64),
                    converged_k=np.zeros(m, dtype=np.int64), method=np.full(m, "", dtype=object),
-                   Y=np.zeros((m, 2)))
+                   done=np.zeros(m, dtype=bool), Y=np.array(y0, dtype=float),
+                   fig={name: nan() for name in RESULT_FIELDS}, periodic_state=nan(2),
+                   orbit_states=nan(settings.max_orbit, 2), settle=nan(), approach=np.full(m, np.inf),
+                   rejected=np.zeros(m, dtype=np.int64), multiplier=nan())
 
     def advance(self, rows, nper):
-        """Integrate ``rows`` by ``nper`` periods from their state (see :func:`_advance_rows`)."""
-        return _advance_rows(self.integrator, self.Y, self.cases.P, self.status, rows, nper, self.nsteps,
-                             self.cases.tables)
+        """Integrate ``rows`` by ``nper`` periods from their state; returns (stats, Yend, status) of the rows."""
+        stats = np.zeros((rows.size, int(nper.max()), N_STATS))
+        Yend = np.zeros((rows.size, int(nper.max()), 2))
+        st = self.status[rows].copy()
+        Yr = self.Y[rows].copy()
+        self.integrator.advance(Yr, self.cases.P[rows], nper, self.nsteps[rows], self.nsub[rows], self.cases.tables, stats,
+                                Yend, st)
+        self.status[rows] = st
+        self.Y[rows] = Yr
+        return stats, Yend, st
+
+    def scale(self, rows):
+        """Scales (A, A 2 pi f) of the phase-0 state, shape (len(rows), 2)."""
+        P = self.cases.P[rows]
+        return np.stack([P[:, C_AMP], P[:, C_AMP] * P[:, C_OMEGA]], axis=1)
+
+    def take_orbit(self, rows, reps):
+        """Give ``rows`` the orbit and window of the rows ``reps`` (early assignment)."""
+        self.converged_k[rows] = self.converged_k[reps]
+        self.method[rows] = "assigned"
+        for name in RESULT_FIELDS:
+            self.fig[name][rows] = self.fig[name][reps]
+        self.periodic_state[rows] = self.periodic_state[reps]
+        self.orbit_states[rows] = self.orbit_states[reps]
+        self.multiplier[rows] = self.multiplier[reps]
+        self.settle[rows] = self.hist.count[rows] * self.period[rows]
+        self.done[rows] = True
+
+
+def _nearest_orbit(run, rows, y, max_multiplier=np.inf):
+    """Scaled distance of states y (one per row) from the nearest orbit known in its group, and that orbit's row.
+
+    Only orbits whose largest Floquet multiplier is known and at most
+    ``max_multiplier`` count, if that is finite.
+    """
+    dist = np.full(rows.size, np.inf)
+    rep = np.full(rows.size, -1)
+    known = run.done & (run.converged_k > 0) & (run.method != "assigned")
+    if np.isfinite(max_multiplier):
+        with np.errstate(invalid="ignore"):
+            known &= run.multiplier <= max_multiplier
+    known = np.flatnonzero(known)
+    if known.size == 0 or rows.size == 0:
+        return dist, rep
+    pr, pk = np.nonzero(run.groups[rows][:, None] == run.groups[known][None, :])
+    if pr.size == 0:
+        return dist, rep
+    d = np.abs(y[pr][:, None, :] - run.orbit_states[known[pk]]) / run.scale(rows[pr])[:, None, :]
+    d = np.nanmin(d.max(axis=2), axis=1)  # nearest of the orbit's k phase-0 states
+    order = np.lexsort((d, pr))  # per row, nearest first
+    first = order[np.r_[True, pr[order][1:] != pr[order][:-1]]]
+    dist[pr[first]] = d[first]
+    rep[pr[first]] = known[pk[first]]
+    return dist, rep
+
+
+def _assign_approaching(run, rows):
+    """Assign the unconverged ``rows`` that approach a known orbit of their condition; returns the others.
+
+    Only well-contracting orbits (largest Floquet multiplier at most
+    :data:`ASSIGN_MULTIPLIER`) take starts on approach: near a bifurcation an
+    orbit has neighbours closer than :data:`ASSIGN_TOL`.
+    """
+    if run.groups is None or rows.size == 0:
+        return rows
+    dist, rep = _nearest_orbit(run, rows, run.Y[rows], ASSIGN_MULTIPLIER)
+    close = (dist < ASSIGN_TOL) & (dist < run.approach[rows])
+    run.approach[rows] = np.where(dist < ASSIGN_TOL, dist, np.inf)
+    run.take_orbit(rows[close], rep[close])
+    return rows[~close]
+
+
+def _assign_converged(run, rows):
+    """Rows whose periodic state lies on a known orbit of their condition take its window; returns the others."""
+    if run.groups is None or rows.size == 0:
+        return rows
+    dist, rep = _nearest_orbit(run, rows, run.Y[rows])
+    same = dist <= SAME_ORBIT_TOL
+    run.take_orbit(rows[same], rep[same])
+    return rows[~same]
 
 
 def _check_orbits(run, alive, settings):
-    """Mark the rows ``alive`` converged forward where an orbit length passes; returns (pending, near_k)."""
+    """Mark the rows ``alive`` converged forward where an orbit length passes.
+
+    Returns (pending, near_k, near_e): the rows not converged, and per row
+    the shortest orbit length it is near (0: none) and its residual.
+    """
     pending = alive.copy()
     near_k = np.zeros(len(run.status), dtype=np.int64)
+    near_e = np.full(len(run.status), np.inf)
     for k in range(1, settings.max_orbit + 1):
         if pending.size == 0:
             break
-        conv, near, _ = _orbit_check(run.hist, pending, run.cases.P, k, settings)
+        conv, near, e_now = _orbit_check(run.hist, pending, run.cases.P, k, settings)
         run.converged_k[pending[conv]] = k
         run.method[pending[conv]] = "forward"
-        fresh = pending[near & ~conv]
-        near_k[fresh[near_k[fresh] == 0]] = k
+        first = near & ~conv & (near_k[pending] == 0)
+        near_k[pending[first]] = k
+        near_e[pending[first]] = e_now[first]
         pending = pending[~conv]
-    return pending, near_k
+    return pending, near_k, near_e
 
 
-def _settle(run, settings):
-    """Integrate period by period until every simulation has converged, failed or run out of time."""
-    shoot_next = np.full(len(run.status), settings.min_periods, dtype=np.int64)
-    while True:
-        active = np.flatnonzero((run.status == OK) & (run.converged_k == 0) & (run.hist.count < run.maxp))
-        if active.size == 0:
-            break
-        nper = np.ones(active.size, dtype=np.int64)  # one period per round, then the checks
-        stats, Yend, st = run.advance(active, nper)
-        okrows = st == OK
-        alive = active[okrows]
-        run.hist.push(alive, Yend[okrows], stats[okrows], nper[okrows])
-        if alive.size == 0:
-            continue
-        pending, near_k = _check_orbits(run, alive, settings)
-        if settings.shooting and pending.size:
-            cand = pending[(near_k[pending] > 0) & (run.hist.count[pending] >= shoot_next[pending])]
-            if cand.size:
-                P, tables = run.cases.P, run.cases.tables
-                ycand, ok = _shoot(run.Y[cand], P[cand], near_k[cand], run.nsteps[cand], tables, run.integrator)
-                acc = cand[ok]
-                run.Y[acc] = ycand[ok]
-                run.converged_k[acc] = near_k[acc]
-                run.method[acc] = "shooting"
-                rej = cand[~ok]
-                shoot_next[rej] = run.hist.count[rej] * 2
+def _shoot_pending(run, pending, near_k, near_e, retry):
+    """Try shooting for the pending rows near a k-periodic state; accepted rows are converged.
 
-
-def _window(run, settings, msg):
-    """Integrate the reporting window of every converged simulation; returns the figures (RESULT_FIELDS).
-
-    A window that does not repeat with the orbit's period turns its
-    simulation into NO_PERIODIC (message in ``msg``).
+    A row whose shooting was rejected tries again once it has run twice as
+    long, or come :data:`SHOOT_RETRY_GAIN` times nearer to a k-periodic state.
     """
-    out = {name: np.full(len(run.status), np.nan) for name in RESULT_FIELDS}
-    win = np.flatnonzero((run.status == OK) & (run.converged_k > 0))
-    if win.size == 0:
-        return out
-    nper = run.converged_k[win] * settings.window_orbits
-    stats, Yend, st = run.advance(win, nper)
-    for r, i in enumerate(win):
+    next_count, fail_e = retry
+    again = (run.hist.count[pending] >= next_count[pending]) | (near_e[pending] * SHOOT_RETRY_GAIN < fail_e[pending])
+    cand = pending[(near_k[pending] > 0) & again]
+    if cand.size == 0:
+        return
+    ycand, ok, rad = shoot(run.Y[cand], run.cases.P[cand], near_k[cand], run.nsteps[cand], run.nsub[cand],
+                           run.cases.tables, run.integrator)
+    acc = cand[ok]
+    run.Y[acc] = ycand[ok]
+    run.converged_k[acc] = near_k[acc]
+    run.method[acc] = "shooting"
+    run.multiplier[acc] = rad[ok]
+    rej = cand[~ok]
+    next_count[rej] = run.hist.count[rej] * 2
+    fail_e[rej] = near_e[rej]
+
+
+def _window(run, rows, settings, retry):
+    """Integrate the reporting window of the converged ``rows`` and store their figures.
+
+    A window that does not repeat with the orbit's period is part of the run
+    again: its row goes on settling.
+    """
+    nper = run.converged_k[rows] * settings.window_orbits
+    y_start = run.Y[rows].copy()
+    stats, Yend, st = run.advance(rows, nper)
+    for r, i in enumerate(rows):
         if st[r] != OK:
             continue
         k = run.converged_k[i]
         s = stats[r, :nper[r]]
         per_rms = np.sqrt(s[:, S_MEANSQ])
         if nper[r] > k and np.abs(per_rms[k:] - per_rms[:-k]).max() > 10 * settings.rms_rtol * per_rms.max():
-            run.status[i] = NO_PERIODIC
-            msg[i] = (f"{STATUS_MESSAGES[NO_PERIODIC]}: the {k}-period state found after "
-                      f"{run.hist.count[i] * run.period[i]:.1f} s does not repeat over the window")
+            run.hist.push(rows[r:r + 1], Yend[r:r + 1], stats[r:r + 1], nper[r:r + 1])
+            run.converged_k[i] = 0
+            run.method[i] = ""
+            run.rejected[i] += 1
+            retry[0][i] = run.hist.count[i] * 2
             continue
-        run.converged_k[i] = _minimal_period(Yend[r, :nper[r]], run.cases.P[i], k, settings.state_tol)
-        out["rms_acceleration"][i] = np.sqrt(s[:, S_MEANSQ].mean())
-        out["peak_acceleration"][i] = s[:, S_PEAKACC].max()
-        out["max_side_force"][i] = s[:, S_SIDE].max()
-        out["travel_min"][i] = s[:, S_WMIN].min()
-        out["travel_max"][i] = s[:, S_WMAX].max()
-        out["stop_penetration"][i] = s[:, S_PEN].max()
-        out["stop_force_peak"][i] = s[:, S_STOPF].max()
-    return out
+        k = minimal_period(Yend[r, :nper[r]], run.cases.P[i], k, settings.state_tol)
+        run.converged_k[i] = k
+        run.periodic_state[i] = y_start[r]
+        run.orbit_states[i, 0] = y_start[r]
+        run.orbit_states[i, 1:k] = Yend[r, :k - 1]
+        for name, value in _figures(s).items():
+            run.fig[name][i] = value
+        run.done[i] = True
 
 
-def _failure_messages(run, settings, msg):
-    """Write the message of every simulation the driver failed (NO_PERIODIC, a kernel code) into ``msg``."""
-    no_orbit = (run.status == OK) & (run.converged_k == 0)
-    run.status[no_orbit] = NO_PERIODIC
-    for i in np.flatnonzero(no_orbit):
-        msg[i] = (f"{STATUS_MESSAGES[NO_PERIODIC]} within max_time = {settings.max_time:g} s "
-                  f"(orbits of 1..{settings.max_orbit} periods searched)")
-    period = run.period
+def _settle(run, settings):
+    """Integrate round by round until every simulation has converged, failed or reached its cap."""
+    # shooting: the period count and residual at which a rejected row tries again
+    retry = (np.full(len(run.status), settings.min_periods, dtype=np.int64), np.zeros(len(run.status)))
+    while True:
+        active = np.flatnonzero((run.status == OK) & (run.converged_k == 0) & (run.hist.count < run.maxp))
+        if active.size == 0:
+            break
+        count = run.hist.count[active]
+        nper = np.clip(count // ROUND_GROWTH, 1, MAX_ROUND).clip(max=run.maxp[active] - count)
+        stats, Yend, st = run.advance(active, nper)
+        okrows = st == OK
+        alive = active[okrows]
+        run.hist.push(alive, Yend[okrows], stats[okrows], nper[okrows])
+        pending, near_k, near_e = _check_orbits(run, alive, settings)
+        pending = _assign_approaching(run, pending)
+        if settings.shooting and pending.size:
+            _shoot_pending(run, pending, near_k, near_e, retry)
+        fresh = alive[(run.converged_k[alive] > 0) & ~run.done[alive]]
+        run.settle[fresh] = run.hist.count[fresh] * run.period[fresh]
+        fresh = _assign_converged(run, fresh)
+        if fresh.size:
+            _window(run, fresh, settings, retry)
+
+
+def _read_nonperiodic(run, msg):
+    """Runs at their cap without a periodic state: figures over their last periods, or NO_PERIODIC if too short."""
+    rows = np.flatnonzero((run.status == OK) & ~run.done)
+    for i in rows:
+        c = run.hist.count[i]
+        if c < NONPERIODIC_PERIODS:
+            run.status[i] = NO_PERIODIC
+            msg[i] = (f"{STATUS_MESSAGES[NO_PERIODIC]} within {run.maxp[i] * run.period[i]:g} s, too short to read "
+                      f"a non-periodic one over {NONPERIODIC_PERIODS} periods")
+            continue
+        last = np.arange(c - NONPERIODIC_PERIODS + 1, c + 1) % run.hist.depth
+        for name, value in _figures(run.hist.stats[i, last]).items():
+            run.fig[name][i] = value
+        run.periodic_state[i] = run.hist.S[i, (c - NONPERIODIC_PERIODS) % run.hist.depth]
+        run.converged_k[i] = 0
+        run.method[i] = "non_periodic"
+        run.settle[i] = c * run.period[i]
+        run.done[i] = True
+
+
+def _failure_messages(run, msg):
+    """Write the message of every simulation that left the model's reach into ``msg``."""
     for code, text in STATUS_MESSAGES.items():
         if code == NO_PERIODIC:
             continue
         for i in np.flatnonzero(run.status == code):
             j = run.hist.count[i]
-            msg[i] = f"{text} (in forcing period {j + 1} of the run, t = {j * period[i]:.2f}..{(j + 1) * period[i]:.2f} s)"
+            msg[i] = (f"{text} (in forcing period {j + 1} of the run, "
+                      f"t = {j * run.period[i]:.2f}..{(j + 1) * run.period[i]:.2f} s)")
 
 
-def simulate_cases(cases: Cases, settings: RideSettings = RideSettings(), integrator: Integrator = ISU) -> RideResult:
-    """Run every simulation of ``cases`` to its periodic steady state.
+def steady_states(cases: Cases, settings: RideSettings = RideSettings(), integrator: Integrator = ISU, y0=None,
+                  max_time=None, groups=None):
+    """Run every simulation of ``cases`` from its start to its steady state.
 
     Parameters
     ----------
     cases : Cases
-        From :func:`build_cases`.
+        From :func:`build_cases`, m rows.
     settings : RideSettings
     integrator : Integrator
         The compiled force law (default: the ISU model).
+    y0 : ndarray, shape (m, 2), optional
+        Start (x_s [m], x_s' [m/s]) at phase 0 of the road; default at rest at the static position.
+    max_time : float or ndarray, shape (m,), optional
+        Cap on each run's simulated time [s]; default ``settings.max_time``.
+    groups : ndarray of int, shape (m,), optional
+        Rows with one value are starts of one condition: with
+        ``settings.early_assignment``, a start may be assigned to an orbit
+        another start of its condition found.
 
     Returns
     -------
-    RideResult
-        One entry per row of ``cases``; failed simulations carry their
-        status code (:class:`~.results.Status`) and message.
+    result : RideResult
+        One entry per row; failed simulations carry their status code and message.
+    orbit_states : ndarray, shape (m, max_orbit, 2)
+        The phase-0 states of each row's orbit (k of them; NaN beyond k, and
+        for non-periodic and failed rows).
     """
-    run = _Run.start(cases, settings, integrator)
+    m = len(cases.P)
+    y0 = np.zeros((m, 2)) if y0 is None else np.asarray(y0, dtype=float).reshape(m, 2)
+    cap = np.broadcast_to(np.asarray(settings.max_time if max_time is None else max_time, dtype=float), (m,))
+    groups = np.asarray(groups) if (groups is not None and settings.early_assignment) else None
+    run = _Run.start(cases, settings, integrator, y0, cap, groups)
     _settle(run, settings)
     msg = np.array(cases.message, dtype=object)
-    settle = run.hist.count * run.period
-    converged = (run.status == OK) & (run.converged_k > 0)
-    periodic_state = np.where(converged[:, None], run.Y, np.nan)  # before the window moves Y on
-    out = _window(run, settings, msg)
-    _failure_messages(run, settings, msg)
-    ok = run.status == OK
-    for name in RESULT_FIELDS:
-        out[name][~ok] = np.nan
-    return RideResult(
+    _read_nonperiodic(run, msg)
+    _failure_messages(run, msg)
+    ok = (run.status == OK) & run.done
+    nan_unless_ok = lambda a: np.where(ok.reshape((-1,) + (1,) * (a.ndim - 1)), a, np.nan)
+    result = RideResult(
         status=np.where(ok, "ok", "failed").astype(object),
         status_code=run.status.copy(),
         message=np.where(ok, "", msg).astype(object),
         orbit_periods=np.where(ok, run.converged_k, 0),
-        settle_time=np.where(ok, settle, np.nan),
+        settle_time=nan_unless_ok(run.settle),
         method=np.where(ok, run.method, "").astype(object),
-        periodic_state=np.where(ok[:, None], periodic_state, np.nan),
-        **out,
+        periodic_state=nan_unless_ok(run.periodic_state),
+        **{name: nan_unless_ok(run.fig[name]) for name in RESULT_FIELDS},
     )
+    return result, nan_unless_ok(run.orbit_states)
+
+
+def simulate_cases(cases: Cases, settings: RideSettings = RideSettings(), integrator: Integrator = ISU,
+                   y0=None, max_time=None) -> RideResult:
+    """Run every simulation of ``cases`` to its steady state (:func:`steady_states` without grouping).
+
+    Returns
+    -------
+    RideResult
+        One entry per row of ``cases``; ``orbit_periods`` is 0 for a
+        non-periodic steady state (``method`` ``"non_periodic"``).
+    """
+    return steady_states(cases, settings, integrator, y0, max_time)[0]
 
 
 def steady_trajectory(design, temperature_C, frequency, amplitude, params, eos="bb",
-                      settings: RideSettings = RideSettings(), orbits=None):
-    """Time history of one design's periodic steady state (and its start-up).
+                      settings: RideSettings = RideSettings(), orbits=None, start=(0.0, 0.0)):
+    """Time history of one design's steady state from one start.
 
     Runs the steady-state driver, then records every step over ``orbits``
-    whole orbits (default: the settings' window) from the periodic state.
+    whole orbits (default: the settings' window) from the periodic state, or
+    for a non-periodic steady state over its last
+    :data:`NONPERIODIC_PERIODS` periods.
+
+    Parameters
+    ----------
+    start : (float, float)
+        Wheel travel w0 [m] and body velocity x_s'(0) [m/s] at phase 0
+        (x_s(0) = -w0); default at rest at the static position.
 
     Returns
     -------
@@ -365,16 +474,19 @@ def steady_trajectory(design, temperature_C, frequency, amplitude, params, eos="
     """
     cases = build_cases(design["L1"], design["L3"], design["Dz"], design["Dd"], design["n"],
                         temperature_C, frequency, amplitude, params, eos=eos)
-    res = simulate_cases(cases, settings)
+    y0 = np.array([[-float(start[0]), float(start[1])]])
+    res = simulate_cases(cases, settings, y0=y0, max_time=settings.max_time if tuple(start) == (0.0, 0.0)
+                         else settings.start_max_time)
     out = res.to_dict(0)
     if out["status"] != "ok":
         out["history"] = None
         return out
-    y0 = res.periodic_state[0]
     k = int(out["orbit_periods"])
-    nper = (orbits or settings.window_orbits) * k
+    nper = (orbits or settings.window_orbits) * k if k else NONPERIODIC_PERIODS
     nsteps = int(settings.steps_per_period(cases.frequency)[0])
-    arr, code = ISU.trajectory(y0, cases.P[0], nsteps, nper, cases.tables)
+    arr, code = ISU.trajectory(res.periodic_state[0], cases.P[0], nsteps, nper,
+                               int(settings.substeps_per_step(cases.frequency)[0]),
+                               cases.tables)
     names = ("t", "x_s", "v_s", "w", "acc", "side_force", "spring_force", "damper_force", "motion_ratio")
     out["history"] = {n: arr[:, i] for i, n in enumerate(names)}
     return out

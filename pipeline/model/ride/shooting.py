@@ -1,0 +1,92 @@
+"""Newton shooting on the k-period map, and the minimal period of a periodic window.
+
+Once a trajectory has come near a k-periodic state and contracts towards it,
+Newton's method on the k-period Poincare map (state at phase 0, finite-difference
+Jacobian) lands on that fixed point without waiting out a lightly damped
+transient. A solution is accepted only if it is stable (spectral radius of the
+Jacobian below one) and near the trajectory, so it is the orbit the trajectory
+approaches.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .columns import C_AMP, C_OMEGA, N_STATS
+from .results import OK
+
+SHOOT_ITERATIONS = 8  # Newton iterations on the k-period map.
+SHOOT_DELTA = 1e-7  # Scaled finite-difference step of the shooting Jacobian.
+SHOOT_RESIDUAL = 1e-10  # Scaled residual at which a shooting solution has converged.
+SHOOT_REACH = 0.2  # Largest scaled distance of an accepted shooting solution from the trajectory.
+MIN_PERIOD_FACTOR = 100  # A window repeats with a shorter period d when its states agree to this x state_tol.
+
+
+def shoot(y0, P_rows, k, nsteps, nsub, tables, integrator):
+    """Newton's method on the k-period map for rows starting at y0.
+
+    Returns (y, ok, rad): the periodic state, whether it was accepted
+    (converged, stable and near y0), and the spectral radius of the k-period
+    map's Jacobian at y (its largest Floquet multiplier's magnitude).
+    """
+    m = len(y0)
+    scale = np.stack([P_rows[:, C_AMP], P_rows[:, C_AMP] * P_rows[:, C_OMEGA]], axis=1)
+    y = y0.copy()
+    ok = np.zeros(m, dtype=bool)
+    alive = np.ones(m, dtype=bool)
+    rad = np.full(m, np.inf)
+    delta = SHOOT_DELTA
+    for _ in range(SHOOT_ITERATIONS):
+        live = np.flatnonzero(alive & ~ok)
+        if live.size == 0:
+            break
+        L = live.size
+        Yb = np.concatenate([y[live], y[live] + np.array([1.0, 0.0]) * delta * scale[live],
+                             y[live] + np.array([0.0, 1.0]) * delta * scale[live]])
+        Pb = np.concatenate([P_rows[live]] * 3)
+        kb = np.concatenate([k[live]] * 3)
+        nb = np.concatenate([nsteps[live]] * 3)
+        mb = np.concatenate([nsub[live]] * 3)
+        maxk = int(kb.max())
+        stats = np.zeros((3 * L, maxk, N_STATS))
+        Yend = np.zeros((3 * L, maxk, 2))
+        status = np.zeros(3 * L, dtype=np.int64)
+        integrator.advance(Yb, Pb, kb, nb, mb, tables, stats, Yend, status)
+        good = (status.reshape(3, L) == OK).all(axis=0)
+        phi = Yb[:L]
+        F = (phi - y[live]) / scale[live]
+        J = np.empty((L, 2, 2))
+        J[:, :, 0] = (Yb[L:2 * L] - phi) / scale[live] / delta
+        J[:, :, 1] = (Yb[2 * L:] - phi) / scale[live] / delta
+        eig = np.abs(np.linalg.eigvals(J)).max(axis=1)
+        rad[live] = eig
+        A = J - np.eye(2)[None]
+        det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
+        good &= np.abs(det) > 1e-12
+        dz = np.empty((L, 2))
+        safe = np.where(good, det, 1.0)
+        dz[:, 0] = -(A[:, 1, 1] * F[:, 0] - A[:, 0, 1] * F[:, 1]) / safe
+        dz[:, 1] = -(-A[:, 1, 0] * F[:, 0] + A[:, 0, 0] * F[:, 1]) / safe
+        res = np.abs(F).max(axis=1)
+        done = good & (res < SHOOT_RESIDUAL)
+        ok[live[done]] = True
+        step = ~done & good
+        y[live[step]] += dz[step] * scale[live[step]]
+        alive[live[~good]] = False
+        too_far = np.abs((y - y0) / scale).max(axis=1) > SHOOT_REACH
+        alive &= ~too_far
+    ok &= rad < 1.0 - 1e-9
+    ok &= np.abs((y - y0) / scale).max(axis=1) <= SHOOT_REACH
+    return y, ok, rad
+
+
+def minimal_period(states, p, k, tol):
+    """Smallest divisor d of k with which the window's phase-0 states repeat.
+
+    Shooting on the k-period map may land on an orbit of a shorter period
+    that divides k; the reported orbit length is the shortest one.
+    """
+    scale = np.array([p[C_AMP], p[C_AMP] * p[C_OMEGA]])
+    for d in range(1, k):
+        if k % d == 0 and np.abs((states[d:] - states[:-d]) / scale).max() <= MIN_PERIOD_FACTOR * tol:
+            return d
+    return k
