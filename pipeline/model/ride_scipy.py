@@ -72,15 +72,17 @@ class ScipyRide:
 
 def simulate_scipy(design, temperature_C, frequency, amplitude, params, eos="bb", rtol=1e-6, atol=1e-9,
                    method="RK45", max_periods=400, max_orbit=8, rms_rtol=1e-4, confirm=3, max_step=np.inf,
-                   samples_per_period=400):
-    """Integrate from rest until the per-period RMS is k-periodic; RMS over 5 orbits.
+                   samples_per_period=400, start=(0.0, 0.0)):
+    """Integrate from a start until the per-period RMS is k-periodic; RMS over 5 orbits.
 
-    Returns a dict with ``rms_acceleration``, ``max_side_force``,
-    ``orbit_periods``, ``periods`` (simulated) and ``rhs_calls``.
+    ``start`` is (w0 [m], x_s'(0) [m/s]) at phase 0 (x_s(0) = -w0), default
+    at rest at the static position. Returns a dict with ``rms_acceleration``,
+    ``max_side_force``, ``stop_penetration``, ``orbit_periods``, ``periods``
+    (simulated) and ``rhs_calls``.
     """
     model = ScipyRide(tuple(design), temperature_C, frequency, amplitude, params, eos)
     T = 1.0 / frequency
-    y = np.array([0.0, 0.0, 0.0])
+    y = np.array([-float(start[0]), float(start[1]), 0.0])
     per_rms = []
     calls = 0
     k_found = 0
@@ -114,6 +116,8 @@ def simulate_scipy(design, temperature_C, frequency, amplitude, params, eos="bb"
     ts = np.linspace(t0, t0 + nwin * T, nwin * samples_per_period + 1)
     ys = sol.sol(ts)
     side = max(abs(model.forces(t, a, b)[1]) for t, a, b in zip(ts, ys[0], ys[1]))
+    w = amplitude * np.sin(model.omega * ts) - ys[0]
+    pen = max(float(np.max(w - params.L_JA)), float(np.max(params.L_RE - w)), 0.0)
     rms = np.sqrt((sol.y[2, -1] - sol.y[2, 0]) / (nwin * T))
-    return {"rms_acceleration": rms, "max_side_force": side, "orbit_periods": k_found, "periods": j + 1 + nwin,
-            "rhs_calls": calls, "status": "ok"}
+    return {"rms_acceleration": rms, "max_side_force": side, "stop_penetration": pen, "orbit_periods": k_found,
+            "periods": j + 1 + nwin, "rhs_calls": calls, "status": "ok"}

@@ -166,9 +166,9 @@ def test_damped_stops_default_and_lossless_differ_only_on_the_stops():
 
 def test_refined_peaks_match_a_ten_times_finer_step():
     """Issue 8 point 5: peaks between the steps. The baseline at 0.2 m, 3 Hz (on the jounce stop): the
-    sampled peak of the recorded trajectory reads low, the refined one agrees with a 10x finer run."""
+    peak of the trajectory sampled at the steps reads low, the refined one agrees with a 10x finer run."""
     fine_settings = RideSettings(max_step=1e-3, contact_step=5e-5)
-    coarse = ride.steady_trajectory(BASELINE_DESIGN, 20.0, 3.0, 0.2, P, orbits=1)
+    coarse = ride.steady_trajectory(BASELINE_DESIGN, 20.0, 3.0, 0.2, P, orbits=1, record_step=RideSettings().max_step)
     fine = ride.steady_trajectory(BASELINE_DESIGN, 20.0, 3.0, 0.2, P, settings=fine_settings, orbits=1)
     for figure, column in (("max_side_force", "side_force"), ("peak_acceleration", "acc")):
         sampled = np.abs(coarse["history"][column]).max()

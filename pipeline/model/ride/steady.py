@@ -32,6 +32,7 @@ a message and no numbers.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +49,7 @@ SAME_ORBIT_TOL = 1e-3  # Scaled distance of phase-0 states on one orbit (MODEL.m
 ASSIGN_TOL = 1e-2  # Scaled distance from a known stable orbit at which a start is assigned to it.
 SHOOT_RETRY_GAIN = 4.0  # A rejected row shoots again once this many times nearer to a k-periodic state ...
 ASSIGN_MULTIPLIER = 0.9  # Largest Floquet multiplier [-] of a known orbit a start may be assigned to on approach.
+RECORD_STEP = 1e-3  # Largest step of a recorded steady-state history [s].
 ROUND_GROWTH = 16  # A run of c periods advances c // ROUND_GROWTH periods per round ...
 MAX_ROUND = 8  # ... at most this many.
 
@@ -449,19 +451,25 @@ def simulate_cases(cases: Cases, settings: RideSettings = RideSettings(), integr
 
 
 def steady_trajectory(design, temperature_C, frequency, amplitude, params, eos="bb",
-                      settings: RideSettings = RideSettings(), orbits=None, start=(0.0, 0.0)):
+                      settings: RideSettings = RideSettings(), orbits=None, start=(0.0, 0.0),
+                      record_step=RECORD_STEP):
     """Time history of one design's steady state from one start.
 
-    Runs the steady-state driver, then records every step over ``orbits``
+    Runs the steady-state driver, then records the trajectory over ``orbits``
     whole orbits (default: the settings' window) from the periodic state, or
     for a non-periodic steady state over its last
-    :data:`NONPERIODIC_PERIODS` periods.
+    :data:`NONPERIODIC_PERIODS` periods, at steps of at most ``record_step``
+    (finer than the simulation's, so that a plot shows the stop impacts; from
+    the periodic state of the simulation's step, which differs from the finer
+    step's by its error).
 
     Parameters
     ----------
     start : (float, float)
         Wheel travel w0 [m] and body velocity x_s'(0) [m/s] at phase 0
         (x_s(0) = -w0); default at rest at the static position.
+    record_step : float
+        Largest step of the recorded history [s].
 
     Returns
     -------
@@ -483,10 +491,10 @@ def steady_trajectory(design, temperature_C, frequency, amplitude, params, eos="
         return out
     k = int(out["orbit_periods"])
     nper = (orbits or settings.window_orbits) * k if k else NONPERIODIC_PERIODS
-    nsteps = int(settings.steps_per_period(cases.frequency)[0])
+    rec = dataclasses.replace(settings, max_step=min(record_step, settings.max_step))
+    nsteps = int(rec.steps_per_period(cases.frequency)[0])
     arr, code = ISU.trajectory(res.periodic_state[0], cases.P[0], nsteps, nper,
-                               int(settings.substeps_per_step(cases.frequency)[0]),
-                               cases.tables)
+                               int(rec.substeps_per_step(cases.frequency)[0]), cases.tables)
     names = ("t", "x_s", "v_s", "w", "acc", "side_force", "spring_force", "damper_force", "motion_ratio")
     out["history"] = {n: arr[:, i] for i, n in enumerate(names)}
     return out
