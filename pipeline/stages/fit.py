@@ -10,18 +10,40 @@ see, two ways:
 - ``cv``: ``cv_folds``-fold cross-validation inside the training split (shuffled,
   seeded), scored on the pooled out-of-fold predictions (so ``n_eval`` is the
   size of the training split); ``fit_time_s`` of a cv row is the mean per fold.
+  Each fold's model is the training-split fit refitted to the fold's designs
+  with ``cv_hyperparameters``: ``fixed`` (its hyperparameters kept, the model
+  re-solved and its classifiers refitted: milliseconds), ``warm`` (optimised
+  again from them) or ``search`` (from scratch); kinds without reusable
+  hyperparameters refit from scratch in every mode.
+
+A composed candidate (``gp_composed``) is fitted to the per-condition values
+of the response (the RMS columns ``rms_T20_f1`` ... for f1 and max_rms, the
+side-force columns ``side_T20_f1`` ... for f2, when the table has them) with
+the per-condition stop labels (``stop_T20_f1`` ...; without them every
+condition gets the design's ``stop_contact``), and is scored, like every
+candidate, on the response itself: its test and CV R^2 are those of the
+composed f1, f2 or max_rms. Within a stage call each per-condition model is
+fitted once for the responses that share it (f1 and max_rms).
 
 Scores are R^2 and RMSE (scikit-learn) in the response's own units, also when
-``log_responses`` fits log(y). The candidate with the best test score
-(``criterion``: highest R^2 or lowest RMSE) is selected and refit on all usable
-designs; that refit is the stage's model of the response. The same split and
-folds serve every response and candidate.
+``log_responses`` fits log(y). The candidate with the best score on
+``select_by`` (by default the CV: 4x the designs of the test split, so a less
+noisy score; or the test split) by ``criterion`` (highest R^2 or lowest
+RMSE) is selected and refitted on all usable designs with
+``final_hyperparameters`` (by default ``fixed``: those of its training-split
+fit, which the CV validated); that refit is the stage's model of the
+response. The same split and folds serve every response and candidate.
 
 Usable designs are those with status "ok" and finite values of every response
 fitted; failed designs are left out (the simulate stage caps their share).
-The ``stop_contact`` column of the responses (the design rides a travel stop in
-some condition) is passed to the candidates as the regime label; only
-``kriging_regimes`` uses it.
+
+:func:`fit_metamodels` is the stage's computation without I/O; :func:`refit`
+refits given metamodels to a new responses table without re-selecting (the
+refine stage's rounds).
+
+(A little over 400 lines: the validation protocol, the per-condition data it
+hands the composed metamodels and the refit that reuses its choices are one
+concept, and the refine stage needs them to stay in step.)
 """
 from __future__ import annotations
 
@@ -33,7 +55,7 @@ import pandas as pd
 
 from ..jsonable import jsonable
 from ..model.parameters import DESIGN_VARIABLES
-from ..surrogates import SurrogateFitError, make_surrogate
+from ..surrogates import COMPOSED, ConditionData, Composition, SurrogateFitError, make_surrogate, shared_fits
 from . import StageError
 
 MIN_ROWS = 10  # fewest usable designs the stage fits on (with at least 2 per CV fold)
@@ -42,6 +64,12 @@ MIN_TEST_ROWS = 2  # fewest held-out designs (R^2 needs two)
 VALIDATION_COLUMNS = ["response", "model", "split", "r2", "rmse", "fit_time_s", "n_train", "n_eval", "selected",
                       "info"]
 PREDICTION_COLUMNS = ["response", "model", "sample_id", "split", "actual", "predicted"]
+#: The per-condition quantity each response is composed of (MODEL.md section 7).
+COMPOSED_FROM = {"f1": "rms", "max_rms": "rms", "f2": "side"}
+#: Column prefix of each per-condition quantity (``rms_T20_f1``) and of the per-condition stop labels.
+QUANTITY_PREFIX = {"rms": "rms_", "side": "side_"}
+STOP_PREFIX = "stop_"
+REGIME_COLUMN = "stop_contact"  # design-level label: rides a travel stop in some condition
 
 
 class Metamodels(dict):
@@ -66,9 +94,10 @@ class FitOutput:
     Attributes
     ----------
     validation : DataFrame
-        One row per response x candidate x split ("test", "cv"):
-        :data:`VALIDATION_COLUMNS`; ``info`` is the fit's details as JSON (Kriging
-        hyperparameters, conditioning and fallbacks, the RBF width chosen, errors).
+        One row per response x candidate x split ("test", "cv"; "refit" from
+        :func:`refit`): :data:`VALIDATION_COLUMNS`; ``info`` is the fit's
+        details as JSON (hyperparameters, conditioning and fallbacks, the
+        regimes, errors).
     predictions : DataFrame
         :data:`PREDICTION_COLUMNS`: every candidate on the test split, and the
         selected candidate (fitted on the training split) on the training split.
@@ -115,6 +144,39 @@ def split_designs(n, section):
     return train, test, [(train[a], train[b]) for a, b in folds]
 
 
+def condition_data(data: pd.DataFrame, response: str, ctx):
+    """The per-condition values ``response`` is composed of, or (None, why not).
+
+    Returns
+    -------
+    (ConditionData or None, str)
+        The values, the per-condition stop labels (``stop_<condition>``
+        columns, else the design's ``stop_contact`` for every condition, else
+        None) and a note saying which labels were used, or the reason there
+        are none.
+    """
+    quantity = COMPOSED_FROM.get(response)
+    if quantity is None:
+        return None, f"{response} is not composed of per-condition values"
+    suffixes = [label.removeprefix(QUANTITY_PREFIX["rms"]) for label in ctx.condition_labels()]
+    columns = [QUANTITY_PREFIX[quantity] + s for s in suffixes]
+    missing = [c for c in columns if c not in data.columns]
+    if missing:
+        return None, f"the responses table has no per-condition {quantity} columns ({', '.join(missing[:3])} ...)"
+    values = data[columns].to_numpy(float)
+    if not np.all(np.isfinite(values)):
+        return None, f"non-finite per-condition {quantity} values of usable designs"
+    stops = [STOP_PREFIX + s for s in suffixes]
+    if all(c in data.columns for c in stops):
+        regimes, note = data[stops].to_numpy(bool), "per-condition stop labels"
+    elif REGIME_COLUMN in data.columns:
+        regimes, note = np.repeat(data[[REGIME_COLUMN]].to_numpy(bool), len(columns), axis=1), \
+            f"{REGIME_COLUMN} for every condition (no per-condition stop labels)"
+    else:
+        regimes, note = None, "no regime labels"
+    return ConditionData(values, regimes, tuple(suffixes)), note
+
+
 def _scores(actual, predicted):
     """(R^2, RMSE) or NaNs when a prediction is not finite."""
     from sklearn.metrics import mean_squared_error, r2_score
@@ -128,83 +190,159 @@ def _json(obj):
     return json.dumps(jsonable(obj), sort_keys=True, default=str)
 
 
-class _Candidate:
-    """One candidate on one response: its test-split fit and its cross-validation."""
+@dataclass
+class _Data:
+    """One response's training data: designs, values, design-level regime, per-condition values."""
 
-    def __init__(self, name, section, ctx):
-        self.name, self.section, self.ctx = name, section, ctx
+    X: np.ndarray
+    y: np.ndarray
+    regime: np.ndarray | None
+    conditions: ConditionData | None
+    note: str
+
+    def rows(self, idx):
+        return dict(regime=None if self.regime is None else self.regime[idx],
+                    conditions=None if self.conditions is None else self.conditions.rows(idx))
+
+
+def response_data(data: pd.DataFrame, response: str, ctx) -> _Data:
+    """The arrays a metamodel of ``response`` is fitted to, from the usable designs."""
+    conditions, note = condition_data(data, response, ctx)
+    regime = data[REGIME_COLUMN].to_numpy(bool) if REGIME_COLUMN in data.columns else None
+    return _Data(data[list(DESIGN_VARIABLES)].to_numpy(float), data[response].to_numpy(float), regime, conditions,
+                 note)
+
+
+def _new(name, response, section, ctx):
+    composition = Composition(response, COMPOSED_FROM[response], ctx.study) if name in COMPOSED else None
+    return make_surrogate(name, ctx.lower, ctx.upper, seed=section.seed, log_response=section.log_responses,
+                          composition=composition)
+
+
+class _Candidate:
+    """One candidate on one response: its training-split fit, its test score and its cross-validation."""
+
+    def __init__(self, name, response, section, ctx):
+        self.name, self.response, self.section, self.ctx = name, response, section, ctx
 
     def new(self):
-        return make_surrogate(self.name, self.ctx.lower, self.ctx.upper, seed=self.section.seed,
-                              log_response=self.section.log_responses)
+        return _new(self.name, self.response, self.section, self.ctx)
 
-    def evaluate(self, X, y, train, test, folds, regime=None):
+    def _fail(self, error, n_test):
+        self.error, self.model = error, None
+        self.test_pred = np.full(n_test, np.nan)
+        self.r2_test = self.rmse_test = self.r2_cv = self.rmse_cv = self.cv_time = float("nan")
+        self.cv_info = {"error": error}
+        return self
+
+    def evaluate(self, d: _Data, train, test, folds):
         self.error = None
-        self.model = None
-        sub = (lambda idx: None) if regime is None else (lambda idx: regime[idx])
+        if self.name in COMPOSED and d.conditions is None:
+            return self._fail(f"{self.name}: {d.note}", len(test))
         try:
-            self.model = self.new().fit(X[train], y[train], regime=sub(train))
-            self.test_pred = self.model.predict(X[test])
-            self.train_pred = self.model.predict(X[train])
-            self.r2_test, self.rmse_test = _scores(y[test], self.test_pred)
-            oof = np.empty(len(y))
+            self.model = self.new().fit(d.X[train], d.y[train], **d.rows(train))
+            self.test_pred = self.model.predict(d.X[test])
+            self.train_pred = self.model.predict(d.X[train])
+            self.r2_test, self.rmse_test = _scores(d.y[test], self.test_pred)
+            oof = np.empty(len(d.y))
             times, fallbacks = [], []
             for tr, te in folds:
-                m = self.new().fit(X[tr], y[tr], regime=sub(tr))
-                oof[te] = m.predict(X[te])
+                m = self.model.refit(d.X[tr], d.y[tr], **d.rows(tr), hyperparameters=self.section.cv_hyperparameters)
+                oof[te] = m.predict(d.X[te])
                 times.append(m.fit_time_s)
                 fallbacks.append(m.info.get("fallback"))
-            self.r2_cv, self.rmse_cv = _scores(y[train], oof[train])
+            self.r2_cv, self.rmse_cv = _scores(d.y[train], oof[train])
             self.cv_time = float(np.mean(times))
-            self.cv_info = {"folds": len(folds), "fold_fit_time_s": [round(t, 4) for t in times]}
+            self.cv_info = {"folds": len(folds), "fold_fit_time_s": [round(t, 4) for t in times],
+                            "hyperparameters": self.section.cv_hyperparameters if self.model.hyperparameters()
+                            is not None else "search (no hyperparameters to reuse)"}
             if any(f is not None for f in fallbacks):
                 self.cv_info["fallbacks"] = fallbacks
         except SurrogateFitError as e:
-            self.error = str(e)
-            self.test_pred = np.full(len(test), np.nan)
-            self.r2_test = self.rmse_test = self.r2_cv = self.rmse_cv = self.cv_time = float("nan")
-            self.cv_info = {"error": self.error}
+            return self._fail(str(e), len(test))
         return self
 
-    def rows(self, response, n_train, n_test, n_cv_train, selected):
-        test_info = self.model.info if (self.model is not None and self.error is None) else {"error": self.error}
-        fit_time = self.model.fit_time_s if self.error is None else float("nan")
+    def score(self, split, criterion):
+        """The candidate's score to maximise on ``split`` ("test" or "cv")."""
+        value = getattr(self, f"{criterion}_{split}")
+        return value if criterion == "r2" else -value
+
+    def rows(self, n_train, n_test, n_cv_train, selected, note):
+        ok = self.model is not None and self.error is None
+        test_info = {**self.model.info, "conditions_from": note} if ok and self.name in COMPOSED else (
+            self.model.info if ok else {"error": self.error})
+        fit_time = self.model.fit_time_s if ok else float("nan")
+        common = dict(response=self.response, model=self.name, selected=selected)
         return [
-            dict(response=response, model=self.name, split="test", r2=self.r2_test, rmse=self.rmse_test,
-                 fit_time_s=fit_time, n_train=n_train, n_eval=n_test, selected=selected, info=_json(test_info)),
-            dict(response=response, model=self.name, split="cv", r2=self.r2_cv, rmse=self.rmse_cv,
-                 fit_time_s=self.cv_time, n_train=n_cv_train, n_eval=n_train, selected=selected,
-                 info=_json(self.cv_info)),
+            dict(common, split="test", r2=self.r2_test, rmse=self.rmse_test, fit_time_s=fit_time, n_train=n_train,
+                 n_eval=n_test, info=_json(test_info)),
+            dict(common, split="cv", r2=self.r2_cv, rmse=self.rmse_cv, fit_time_s=self.cv_time, n_train=n_cv_train,
+                 n_eval=n_train, info=_json(self.cv_info)),
         ]
 
 
-def _select(candidates, criterion):
-    """The candidate with the best finite test score (first in candidate order on ties), or None."""
-    scored = [c for c in candidates if c.error is None and np.isfinite(c.r2_test)]
-    if not scored:
-        return None
-    if criterion == "r2":
-        return max(scored, key=lambda c: c.r2_test)
-    return min(scored, key=lambda c: c.rmse_test)
+def _select(candidates, split, criterion):
+    """The candidate with the best finite score on ``split`` (first in candidate order on ties), or None."""
+    scored = [c for c in candidates if c.error is None and np.isfinite(c.score(split, criterion))]
+    return max(scored, key=lambda c: c.score(split, criterion)) if scored else None
 
 
-def fit(responses: pd.DataFrame, section, ctx) -> FitOutput:
-    """Fit, validate and select a metamodel per response.
+def _usable(responses, section):
+    names = list(section.responses)
+    data = usable_designs(responses, names, section.log_responses)
+    need = max(MIN_ROWS, 2 * section.cv_folds)
+    if len(data) < need:
+        raise StageError(f"fit: only {len(data)} usable designs (status 'ok', finite {names}) of {len(responses)}; "
+                         f"need >= {need} (fit.cv_folds={section.cv_folds}): sample more designs or look at "
+                         "why simulations failed (responses.parquet: message)")
+    return data
+
+
+def _fit_response(response, data, train, test, folds, section, ctx):
+    """Validation rows, prediction frames, the selected model refit on all designs, its selection entry."""
+    d = response_data(data, response, ctx)
+    ids = data["sample_id"].to_numpy(np.int64)
+    cands = [_Candidate(name, response, section, ctx).evaluate(d, train, test, folds) for name in section.candidates]
+    best = _select(cands, section.select_by, section.criterion)
+    if best is None:
+        errors = "; ".join(f"{c.name}: {c.error or 'non-finite predictions'}" for c in cands)
+        raise StageError(f"fit: no candidate metamodel could be fitted to {response} ({errors})")
+    n_cv_train = int(round(np.mean([len(tr) for tr, _ in folds])))
+    rows = [r for c in cands for r in c.rows(len(train), len(test), n_cv_train, c is best, d.note)]
+    preds = [pd.DataFrame({"response": response, "model": c.name, "sample_id": ids[test], "split": "test",
+                           "actual": d.y[test], "predicted": c.test_pred}) for c in cands]
+    preds.append(pd.DataFrame({"response": response, "model": best.name, "sample_id": ids[train], "split": "train",
+                               "actual": d.y[train], "predicted": best.train_pred}))
+    try:
+        model = best.model.refit(d.X, d.y, **d.rows(slice(None)), hyperparameters=section.final_hyperparameters)
+    except SurrogateFitError as e:
+        raise StageError(f"fit: refitting the selected {best.name} on all {len(d.y)} designs of {response} failed: "
+                         f"{e}") from None
+    entry = {"model": best.name, "selected_by": f"{section.select_by} {section.criterion}",
+             **{k: jsonable(float(getattr(best, k))) for k in ("r2_test", "rmse_test", "r2_cv", "rmse_cv")}}
+    return rows, preds, model, entry
+
+
+def fit_metamodels(responses: pd.DataFrame, section, ctx) -> FitOutput:
+    """Fit, validate and select a metamodel per response (the fit stage without I/O).
 
     Parameters
     ----------
     responses : DataFrame
         The simulate stage's per-design table: sample_id, L1, L3, Dz, Dd [m],
-        n [-], status, and the responses f1 [m/s^2], f2 [N], max_rms [m/s^2].
+        n [-], status, the responses f1 [m/s^2], f2 [N], max_rms [m/s^2],
+        stop_contact, and the per-condition columns (``rms_T20_f1`` ...,
+        optionally ``side_T20_f1`` ... and ``stop_T20_f1`` ...).
     section : FitSection
-        candidates, responses, test_fraction, cv_folds, criterion,
-        log_responses, seed.
     ctx : ModelContext
-        ``lower``, ``upper``: the design bounds the surrogates scale with.
+        ``lower``, ``upper`` (the bounds the surrogates scale with),
+        ``condition_labels()`` and ``study`` (lambda, deviation: the
+        composition of f1).
 
     Returns
     -------
     FitOutput
+        Deterministic for a given ``section.seed`` (up to ``fit_time_s``).
 
     Raises
     ------
@@ -212,52 +350,75 @@ def fit(responses: pd.DataFrame, section, ctx) -> FitOutput:
         Too few usable designs for the split and folds, or no candidate could
         be fitted for a response.
     """
-    names = list(section.responses)
-    data = usable_designs(responses, names, section.log_responses)
-    n = len(data)
-    need = max(MIN_ROWS, 2 * section.cv_folds)
-    if n < need:
-        raise StageError(f"fit: only {n} usable designs (status 'ok', finite {names}) of {len(responses)}; "
-                         f"need >= {need} (fit.cv_folds={section.cv_folds}): sample more designs or look at "
-                         "why simulations failed (responses.parquet: message)")
-    train, test, folds = split_designs(n, section)
-    n_cv_train = int(round(np.mean([len(tr) for tr, _ in folds])))
-    X = data[list(DESIGN_VARIABLES)].to_numpy(float)
-    ids = data["sample_id"].to_numpy(np.int64)
-    regime = data["stop_contact"].to_numpy(bool) if "stop_contact" in data.columns else None
-
+    data = _usable(responses, section)
+    train, test, folds = split_designs(len(data), section)
     validation, predictions, models, selection = [], [], {}, {}
-    for response in names:
-        y = data[response].to_numpy(float)
-        cands = [_Candidate(name, section, ctx).evaluate(X, y, train, test, folds, regime)
-                 for name in section.candidates]
-        best = _select(cands, section.criterion)
-        if best is None:
-            errors = "; ".join(f"{c.name}: {c.error or 'non-finite predictions'}" for c in cands)
-            raise StageError(f"fit: no candidate metamodel could be fitted to {response} ({errors})")
-        for c in cands:
-            validation += c.rows(response, len(train), len(test), n_cv_train, c is best)
-            predictions.append(pd.DataFrame({"response": response, "model": c.name, "sample_id": ids[test],
-                                             "split": "test", "actual": y[test], "predicted": c.test_pred}))
-        predictions.append(pd.DataFrame({"response": response, "model": best.name, "sample_id": ids[train],
-                                         "split": "train", "actual": y[train], "predicted": best.train_pred}))
-        try:
-            models[response] = best.new().fit(X, y, regime=regime)
-        except SurrogateFitError as e:
-            raise StageError(f"fit: refitting the selected {best.name} on all {n} designs of {response} failed: {e}"
-                             ) from None
-        selection[response] = {"model": best.name, **{k: jsonable(float(getattr(best, k))) for k in
-                                                      ("r2_test", "rmse_test", "r2_cv", "rmse_cv")}}
-
+    with shared_fits():
+        for response in section.responses:
+            rows, preds, models[response], selection[response] = _fit_response(response, data, train, test, folds,
+                                                                                section, ctx)
+            validation += rows
+            predictions += preds
     val = pd.DataFrame(validation, columns=VALIDATION_COLUMNS)
     val["selected"] = val["selected"].astype(bool)
     pred = pd.concat(predictions, ignore_index=True)[PREDICTION_COLUMNS]
     return FitOutput(validation=val, predictions=pred, models=models, selection=selection)
 
 
+fit = fit_metamodels  # the stage's computation under its former name
+
+
+def refit(models, responses: pd.DataFrame, section, ctx, hyperparameters="warm") -> FitOutput:
+    """Refit given metamodels to a (larger) responses table, keeping each response's selected kind.
+
+    Parameters
+    ----------
+    models : FitOutput, Metamodels or dict
+        Response -> fitted metamodel (e.g. the ``metamodels`` artifact as read
+        back); every response in it is refitted.
+    responses : DataFrame
+        As for :func:`fit_metamodels` (the training data plus the new designs).
+    section : FitSection
+        ``log_responses`` and ``seed`` as for the original fit.
+    ctx : ModelContext
+    hyperparameters : {"warm", "fixed", "search"}
+        Start each fit from the given model's hyperparameters (``warm``), keep
+        them (``fixed``) or fit from scratch (``search``).
+
+    Returns
+    -------
+    FitOutput
+        ``models`` the refitted metamodels; ``selection`` the given one (when
+        ``models`` carries one) with ``n_train`` and ``refit`` added;
+        ``validation`` one row per response, split "refit" (fit time, designs,
+        the fit's info; no held-out score: r2 and rmse NaN); ``predictions``
+        empty.
+    """
+    given = models.models if isinstance(models, FitOutput) else models
+    old_selection = getattr(models, "selection", None) or {}
+    data = usable_designs(responses, list(given), section.log_responses)
+    new, selection, rows = {}, {}, []
+    with shared_fits():
+        for response, model in given.items():
+            d = response_data(data, response, ctx)
+            try:
+                new[response] = model.refit(d.X, d.y, regime=d.regime, conditions=d.conditions,
+                                            hyperparameters=hyperparameters)
+            except SurrogateFitError as e:
+                raise StageError(f"fit: refitting {model.name} to {len(d.y)} designs of {response} failed: {e}"
+                                 ) from None
+            m = new[response]
+            selection[response] = {**old_selection.get(response, {"model": m.name}), "n_train": m.n_train,
+                                   "refit": hyperparameters}
+            rows.append(dict(response=response, model=m.name, split="refit", r2=np.nan, rmse=np.nan,
+                             fit_time_s=m.fit_time_s, n_train=m.n_train, n_eval=0, selected=True, info=_json(m.info)))
+    return FitOutput(validation=pd.DataFrame(rows, columns=VALIDATION_COLUMNS),
+                     predictions=pd.DataFrame(columns=PREDICTION_COLUMNS), models=new, selection=selection)
+
+
 def run(inputs, section, ctx):
     """Stage adapter (:mod:`pipeline.graph`): ``responses.parquet`` -> ``validation.csv``, ``predictions.csv``,
-    ``metamodels``."""
-    out = fit(inputs["responses.parquet"], section, ctx)
+    ``metamodels_initial`` (the refine stage writes the final ``metamodels``)."""
+    out = fit_metamodels(inputs["responses.parquet"], section, ctx)
     return {"validation.csv": out.validation, "predictions.csv": out.predictions,
-            "metamodels": Metamodels(out.models, out.selection)}
+            "metamodels_initial": Metamodels(out.models, out.selection)}

@@ -12,12 +12,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline import surrogates
 from pipeline.config import FitSection, ModelContext, parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.stages import StageError
 from pipeline.stages.fit import fit
-from pipeline.surrogates import METAMODELS, make_surrogate
+from pipeline.surrogates import COMPOSED, METAMODELS, make_surrogate, smt
+from pipeline.surrogates.classifier import RegimeClassifier
 
 CTX = ModelContext(parse_config({}))
 LO, HI = CTX.lower, CTX.upper
@@ -52,10 +52,10 @@ X_TRAIN, X_TEST = designs(150, 1), designs(400, 2)
 @pytest.fixture(scope="module")
 def smooth_fits():
     return {name: make_surrogate(name, LO, HI, seed=0).fit(X_TRAIN, smooth(X_TRAIN))
-            for name in ("kriging", "rbf", "rbf_regularized")}
+            for name in ("gp", "gp_regimes", "kriging", "rbf", "rbf_regularized")}
 
 
-@pytest.mark.parametrize("name", ["kriging", "rbf", "rbf_regularized"])
+@pytest.mark.parametrize("name", ["gp", "gp_regimes", "kriging", "rbf", "rbf_regularized"])
 def test_recovers_a_smooth_function_on_unseen_points(smooth_fits, name):
     m = smooth_fits[name]
     p = m.predict(X_TEST)
@@ -92,7 +92,7 @@ def test_log_response_predicts_in_natural_units():
         make_surrogate("rbf", LO, HI, log_response=True).fit(X_TRAIN, y - 2.0)
 
 
-@pytest.mark.parametrize("name", METAMODELS)
+@pytest.mark.parametrize("name", [m for m in METAMODELS if m not in COMPOSED])
 def test_joblib_round_trip_predicts_identically(smooth_fits, name):
     m = smooth_fits.get(name) or make_surrogate(name, LO, HI).fit(X_TRAIN, smooth(X_TRAIN))
     buf = io.BytesIO()
@@ -112,7 +112,7 @@ def test_unknown_name_lists_the_allowed_ones():
 
 def test_kriging_falls_back_and_says_so(monkeypatch):
     """Duplicate designs with different responses: no interpolator exists, the fallback must take over."""
-    monkeypatch.setattr(surrogates, "_kriging_attempts",
+    monkeypatch.setattr(smt, "_kriging_attempts",
                         lambda: [("interpolating", {}), ("eval_noise", {"eval_noise": True})])
     X = np.vstack([X_TRAIN[:30], X_TRAIN[:30]])
     y = np.r_[smooth(X_TRAIN[:30]), smooth(X_TRAIN[:30]) + 0.1]
@@ -186,10 +186,10 @@ def test_fit_selects_the_model_that_fits(fitted):
     df, failed, out = fitted
     assert out.selection["f1"]["model"] == "quadratic"  # f1 is exactly quadratic
     assert out.selection["f1"]["r2_test"] > 0.999999
-    # f2 is not a quadratic: whatever wins, it beats the other on the test split
-    test = out.validation[out.validation["split"] == "test"].set_index(["response", "model"])
+    # f2 is not a quadratic: whatever wins, it beats the other on the CV of the training split (fit.select_by)
+    cv = out.validation[out.validation["split"] == "cv"].set_index(["response", "model"])
     other = {"quadratic": "rbf", "rbf": "quadratic"}[out.selection["f2"]["model"]]
-    assert test.loc[("f2", out.selection["f2"]["model"]), "r2"] >= test.loc[("f2", other), "r2"]
+    assert cv.loc[("f2", out.selection["f2"]["model"]), "r2"] >= cv.loc[("f2", other), "r2"]
     sel = out.validation[out.validation["selected"]]
     assert sorted(set(zip(sel["response"], sel["model"]))) == sorted((r, s["model"]) for r, s in out.selection.items())
     for s in out.selection.values():
@@ -207,8 +207,8 @@ def test_fit_refits_the_selected_model_on_all_usable_designs(fitted):
 
 def test_fit_by_rmse_and_reproducible():
     df, _ = synthetic_responses(seed=8)
-    a = fit(df, section(criterion="rmse", responses=["max_rms"]), CTX)
-    b = fit(df, section(criterion="rmse", responses=["max_rms"]), CTX)
+    a = fit(df, section(criterion="rmse", responses=["max_rms"], select_by="test"), CTX)
+    b = fit(df, section(criterion="rmse", responses=["max_rms"], select_by="test"), CTX)
     pd.testing.assert_frame_equal(a.validation.drop(columns=["fit_time_s", "info"]),
                                   b.validation.drop(columns=["fit_time_s", "info"]))
     test = a.validation[a.validation["split"] == "test"]
@@ -266,3 +266,96 @@ def test_regime_labels_must_match_the_designs():
 
 
 X_TRAIN_BIG = designs(300, 5)
+
+
+# -- the scikit-learn Kriging: fast, refits from its hyperparameters ----------------------
+
+def test_the_fast_kriging_is_as_accurate_as_smts_on_a_smooth_function(smooth_fits):
+    """Tolerance: R^2 on 400 unseen designs within 0.002 of SMT KRG's (both ~0.999)."""
+    y = smooth(X_TEST)
+    fast, slow = smooth_fits["gp"], smooth_fits["kriging"]
+    assert r2(y, fast.predict(X_TEST)) >= r2(y, slow.predict(X_TEST)) - 0.002
+    info = fast.info
+    assert len(info["length_scale"]) == 5 and info["fallback"] is None and info["attempts"][0]["outcome"] == "ok"
+    assert np.isfinite(info["condition_number"]) and info["condition_number"] >= 1
+    std = fast.predict_std(X_TEST)
+    assert np.all(std > 0) and np.mean(np.abs(fast.predict(X_TEST) - y)) < 3 * np.mean(std)
+
+
+def test_cv_with_the_fits_hyperparameters_matches_cv_that_reoptimises_them():
+    """The fit stage's fast CV (fixed hyperparameters) against a full search per fold: R^2 within 0.005."""
+    from sklearn.model_selection import KFold
+
+    y = smooth(X_TRAIN)
+    first = make_surrogate("gp", LO, HI, seed=0).fit(X_TRAIN, y)
+    oof = {mode: np.empty(len(y)) for mode in ("fixed", "search")}
+    for tr, te in KFold(5, shuffle=True, random_state=0).split(X_TRAIN):
+        for mode in oof:
+            oof[mode][te] = first.refit(X_TRAIN[tr], y[tr], hyperparameters=mode).predict(X_TRAIN[te])
+    assert r2(y, oof["fixed"]) > 0.99
+    assert abs(r2(y, oof["fixed"]) - r2(y, oof["search"])) < 0.005
+
+
+def test_refit_modes():
+    y = smooth(X_TRAIN)
+    m = make_surrogate("gp", LO, HI, seed=0).fit(X_TRAIN, y)
+    same = m.refit(X_TRAIN, y, hyperparameters="fixed")
+    np.testing.assert_allclose(same.predict(X_TEST), m.predict(X_TEST), rtol=1e-10)
+    np.testing.assert_array_equal(same.hyperparameters(), m.hyperparameters())
+    warm = m.refit(X_TRAIN, y, hyperparameters="warm")
+    assert warm.info["refit"] == "warm" and np.allclose(warm.hyperparameters(), m.hyperparameters(), atol=0.05)
+    q = make_surrogate("quadratic", LO, HI).fit(X_TRAIN, y).refit(X_TRAIN[:50], y[:50])
+    assert q.n_train == 50 and q.info["refit"].startswith("search")
+    with pytest.raises(ValueError, match="hyperparameters='hot'"):
+        m.refit(X_TRAIN, y, hyperparameters="hot")
+
+
+def test_the_fast_kriging_falls_back_and_says_so():
+    """Pure noise: the first start's optimum explains nothing; further starts are tried and recorded."""
+    y = np.random.default_rng(0).standard_normal(len(X_TRAIN))
+    m = make_surrogate("gp", LO, HI, seed=0).fit(X_TRAIN, y)
+    outcomes = [a["outcome"] for a in m.info["attempts"]]
+    assert len(outcomes) > 1 and outcomes[0].startswith("degenerate optimum")
+    assert m.info["fallback"] == m.info["attempts"][-1]["start"] or all(o != "ok" for o in outcomes)
+    assert np.all(np.isfinite(m.predict(X_TEST)))
+
+
+# -- the regime classifier and a Kriging per regime ------------------------------------
+
+def test_the_regime_classifier_learns_a_two_regime_boundary():
+    _, on = two_regimes(X_TRAIN_BIG)
+    _, on_t = two_regimes(X_TEST)
+    clf = RegimeClassifier(LO, HI, seed=0).fit(X_TRAIN_BIG, on)
+    p = clf.predict_proba(X_TEST)
+    u = unit(X_TEST)
+    margin = (u[:, 2] - 0.5) ** 2 + 0.6 * u[:, 4] - 0.45
+    far = np.abs(margin) > 0.1
+    assert np.all((p[far] > 0.5) == on_t[far])  # away from the boundary: never wrong
+    assert np.mean((p > 0.5) == on_t) > 0.95
+    assert clf.C in (1.0, 10.0, 100.0, 1000.0)
+
+
+def test_gp_regimes_follows_a_jump_and_says_how_sure_it_is():
+    y, on = two_regimes(X_TRAIN_BIG)
+    yt, on_t = two_regimes(X_TEST)
+    one = make_surrogate("gp", LO, HI, seed=0).fit(X_TRAIN_BIG, y)
+    two = make_surrogate("gp_regimes", LO, HI, seed=0).fit(X_TRAIN_BIG, y, regime=on)
+    assert two.info["regimes"] == 2 and two.info["designs_per_regime"] == [int((~on).sum()), int(on.sum())]
+    assert r2(yt, two.predict(X_TEST)) > 0.93
+    # away from the boundary each side is smooth and modelled as such; one Kriging carries the jump's ripples
+    u = unit(X_TEST)
+    far = np.abs((u[:, 2] - 0.5) ** 2 + 0.6 * u[:, 4] - 0.45) > 0.1
+    rmse = lambda m: np.sqrt(np.mean((m.predict(X_TEST[far]) - yt[far]) ** 2))
+    assert rmse(two) < 0.2 * rmse(one) and np.all(np.abs(two.predict(X_TEST[far]) - yt[far]) < 0.5)
+    p = two.predict_proba_regime(X_TEST)
+    assert np.mean((p > 0.5) == on_t) > 0.95
+    assert np.all(np.isfinite(two.predict_std(X_TEST)))
+    buf = io.BytesIO()
+    joblib.dump(two, buf)
+    buf.seek(0)
+    np.testing.assert_array_equal(joblib.load(buf).predict(X_TEST), two.predict(X_TEST))
+
+
+def test_the_fast_krigings_mean_is_scikit_learns(smooth_fits):
+    m = smooth_fits["gp"]
+    np.testing.assert_allclose(m.predict(X_TEST), m._y_mean + m._y_std * m._gp.predict(unit(X_TEST)), rtol=1e-12)

@@ -1,13 +1,11 @@
-"""Metamodels of the study's responses behind one fit / predict interface.
-
-The candidates of :data:`METAMODELS` (paper Section 4.3: Kriging, RBF and a
-response surface), each a small class following scikit-learn's estimator
-contract:
+"""The SMT and scikit-learn least-squares metamodels of paper Section 4.3 (Kriging, RBF, response surface).
 
 - ``kriging``: SMT ``KRG`` (constant trend, squared-exponential kernel,
   hyperparameters and a noise variance by maximum likelihood with COBYLA).
   Conditioning and fit failures are checked and reported in ``info``; the
   fallback is a fixed nugget.
+- ``kriging_regimes``: a logistic classifier of the stop-contact regime and an
+  SMT Kriging per regime (a hard switch).
 - ``rbf``: SMT ``RBF`` (Gaussian basis, linear trend), interpolating (``reg``
   tiny), its width ``d0`` chosen by k-fold CV on the training data.
 - ``rbf_regularized``: SMT ``RBF`` with ``d0`` and ``reg`` chosen by k-fold
@@ -16,27 +14,19 @@ contract:
 - ``quadratic``: the full second-order response surface (21 terms in five
   variables) by least squares, scikit-learn.
 
-Every model sees the inputs scaled to the unit cube with the design bounds
-given at construction (so ``d0`` and the Kriging length scales are in
-bound-widths) and the response standardised (zero mean, unit deviation; after
-``log`` with ``log_response=True``); ``predict`` undoes both. The integer n is
-treated as a continuous input on its scaled range (the paper does not say how
-its surrogates treat it); the later stages only evaluate the metamodels at
-integer n.
-
+The integer n is treated as a continuous input on its scaled range (the paper
+does not say how its surrogates treat it); the later stages only evaluate the
+metamodels at integer n. These kinds refit from scratch (``Surrogate.refit``).
 Fitted models pickle with joblib (SMT's RBF rebuilds its C extension object on
 unpickling, KRG is plain numpy).
 """
 from __future__ import annotations
 
-import time
 import warnings
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
-BLAS_THREADS = 1  # per fit / predict: multithreaded BLAS was 20x slower for these small systems under load
-PREDICT_CHUNK = 4096  # rows per predict call (SMT's Kriging builds n x n_train x d distance arrays)
+from .base import Surrogate, SurrogateFitError
 
 # Kriging (SMT KRG) settings and fallback chain.
 KRIGING_HYPER_OPT = "Cobyla"  # ~10x faster than SMT's default TNC at equal accuracy (STACK-NOTES)
@@ -51,136 +41,6 @@ RBF_POLY_DEGREE = 1  # global trend of the RBF (SMT: -1 none, 0 constant, 1 line
 RBF_D0_GRID = (0.1, 0.15, 0.25, 0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 4.0)  # Gaussian widths tried [bound-widths]
 RBF_REG_GRID = (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 3e-2, 1e-1, 3e-1, 1.0)  # rbf_regularized (standardised response)
 RBF_CV_FOLDS = 5  # inner folds of the RBF tuning
-
-
-class SurrogateFitError(RuntimeError):
-    """A metamodel could not be fitted (its message says why; ``info`` of the model has the details)."""
-
-
-def make_surrogate(name, lower, upper, seed=0, log_response=False):
-    """An unfitted metamodel by name.
-
-    Parameters
-    ----------
-    name : str
-        One of :data:`METAMODELS`.
-    lower, upper : array_like, shape (d,)
-        Bounds of the inputs in natural units (DESIGN_VARIABLES order: L1, L3,
-        Dz, Dd [m], n [-]); inputs are scaled to [0, 1] with them.
-    seed : int
-        Seeds the Kriging multistart and rbf_regularized's folds.
-    log_response : bool
-        Fit log(y) and predict exp of the fit (y must be > 0).
-
-    Returns
-    -------
-    Surrogate
-        With ``fit(X, y) -> self``, ``predict(X) -> ndarray (n,)``, ``name``,
-        ``fit_time_s`` and ``info``.
-    """
-    try:
-        cls = _CLASSES[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown metamodel {name!r}; allowed: {', '.join(METAMODELS)}") from None
-    return cls(lower, upper, seed=seed, log_response=log_response)
-
-
-class Surrogate:
-    """Shared scaling, response transform, timing and checks; subclasses fit ``(U, z)``.
-
-    Attributes
-    ----------
-    name : str
-    fit_time_s : float
-        Wall time of the last ``fit`` [s] (NaN before).
-    info : dict
-        What the fit chose and how it went (JSON-serialisable).
-    """
-
-    name = "surrogate"
-
-    def __init__(self, lower, upper, seed=0, log_response=False):
-        self.lower = np.asarray(lower, dtype=float).ravel()
-        self.upper = np.asarray(upper, dtype=float).ravel()
-        if self.lower.shape != self.upper.shape or not np.all(self.upper > self.lower):
-            raise ValueError(f"bounds must have equal length and upper > lower; got {self.lower}, {self.upper}")
-        self.seed = int(seed)
-        self.log_response = bool(log_response)
-        self.fit_time_s = float("nan")
-        self.info = {}
-        self.n_train = 0
-        self._y_mean = 0.0
-        self._y_std = 1.0
-        self._fitted = False
-
-    def __repr__(self):
-        return f"{type(self).__name__}(name={self.name!r}, fitted={self._fitted}, n_train={self.n_train})"
-
-    # -- scaling -----------------------------------------------------------
-    def _scale(self, X):
-        X = np.asarray(X, dtype=float)
-        if X.ndim != 2 or X.shape[1] != self.lower.size:
-            raise ValueError(f"X must have shape (n, {self.lower.size}); got {X.shape}")
-        if not np.all(np.isfinite(X)):
-            raise ValueError("X must be finite")
-        return (X - self.lower) / (self.upper - self.lower)
-
-    def _forward(self, y):
-        y = np.asarray(y, dtype=float).ravel()
-        if not np.all(np.isfinite(y)):
-            raise ValueError("y must be finite (drop failed designs before fitting)")
-        if self.log_response:
-            if np.any(y <= 0):
-                raise ValueError("log_response=True needs y > 0; found values <= 0")
-            y = np.log(y)
-        return y
-
-    # -- estimator interface ------------------------------------------------
-    def fit(self, X, y, regime=None):
-        """Fit on designs ``X`` (n, d) in natural units and responses ``y`` (n,).
-
-        ``regime`` (n,) of bool, optional: which designs ride a travel stop;
-        only :class:`RegimeKrigingSurrogate` uses it, the others ignore it.
-        """
-        U = self._scale(X)
-        self._regime = None if regime is None else np.asarray(regime, dtype=bool).ravel()
-        if self._regime is not None and len(self._regime) != len(U):
-            raise ValueError(f"X has {len(U)} rows but regime has {len(self._regime)}")
-        t = self._forward(y)
-        if len(t) != len(U):
-            raise ValueError(f"X has {len(U)} rows but y has {len(t)}")
-        if len(t) < 2:
-            raise ValueError("need at least 2 training points")
-        self._y_mean = float(np.mean(t))
-        std = float(np.std(t))
-        self._y_std = std if std > 0 else 1.0
-        z = (t - self._y_mean) / self._y_std
-        self.info = {}
-        t0 = time.perf_counter()
-        with threadpool_limits(BLAS_THREADS):
-            self._fit(U, z)
-        self.fit_time_s = time.perf_counter() - t0
-        self.n_train = len(z)
-        self._fitted = True
-        return self
-
-    def predict(self, X):
-        """Predicted responses at ``X`` (n, d), natural units -> ndarray, shape (n,)."""
-        if not self._fitted:
-            raise RuntimeError(f"{self.name} metamodel is not fitted: call fit(X, y) first")
-        U = self._scale(X)
-        z = np.empty(len(U))
-        with threadpool_limits(BLAS_THREADS):
-            for i in range(0, len(U), PREDICT_CHUNK):
-                z[i:i + PREDICT_CHUNK] = self._predict(U[i:i + PREDICT_CHUNK])
-        t = self._y_mean + self._y_std * z
-        return np.exp(t) if self.log_response else t
-
-    def _fit(self, U, z):  # pragma: no cover - abstract
-        raise NotImplementedError
-
-    def _predict(self, U):  # pragma: no cover - abstract
-        raise NotImplementedError
 
 
 # ---------------------------------------------------------------------------
@@ -455,12 +315,3 @@ class RegimeKrigingSurrogate(Surrogate):
         return np.where(on_stop, self._models[1].predict(U), self._models[0].predict(U))
 
 
-_CLASSES = {
-    "kriging": KrigingSurrogate,
-    "kriging_regimes": RegimeKrigingSurrogate,
-    "rbf": RBFSurrogate,
-    "rbf_regularized": RegularizedRBFSurrogate,
-    "quadratic": QuadraticSurrogate,
-}
-#: Names of the candidate metamodels (``fit.candidates``), in the order the fit stage tries them by default.
-METAMODELS = tuple(_CLASSES)

@@ -1,0 +1,97 @@
+"""The classifier of the orbit regime: P(a design's steady state at a condition rides a travel stop).
+
+Logistic regression (scikit-learn) on polynomial features of the design
+variables, scaled to the unit cube or log-scaled (a boundary along products
+of powers, such as the orifice area n Dz^2, is a plane in the log inputs),
+with the input space, the degree and the regularisation chosen together by
+inner stratified cross-validation on the Brier score: the mean squared error
+of the probability, which is what the probability-weighted mixture of
+:mod:`pipeline.surrogates.regime` pays (its error at a jump of height h is h
+times the probability's). On the paper sample this family made fewer
+cross-validated mistakes than a Gaussian-process classifier, an RBF SVM, a
+random forest or gradient boosting, and it fits in milliseconds.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+CLASSIFIER_SPACES = ("log",)  # inputs of the classifier: log-scaled or scaled to the unit cube
+CLASSIFIER_DEGREES = (1, 2)  # polynomial features: a plane, or a quadric (21 terms in five inputs)
+CLASSIFIER_CS = (1.0, 10.0, 100.0, 1000.0)  # inverse regularisations tried by the inner CV
+CLASSIFIER_CV_FOLDS = 5  # inner stratified folds choosing the regularisation
+CLASSIFIER_SOLVER = "newton-cholesky"  # 6-10 Newton steps where lbfgs took 24-134 iterations (21 features)
+CLASSIFIER_MAX_ITER = 1000
+
+
+class RegimeClassifier:
+    """P(stop regime | design): logistic regression on polynomial features of the scaled or log-scaled inputs.
+
+    The input space (:data:`CLASSIFIER_SPACES`), the degree
+    (:data:`CLASSIFIER_DEGREES`) and the inverse regularisation
+    (:data:`CLASSIFIER_CS`) are chosen together by inner stratified CV on the
+    Brier score (the mean squared error of the probability: the mixture's
+    error at a jump of height h is h times it), unless given.
+    """
+
+    def __init__(self, lower, upper, seed=0):
+        self.lower, self.upper, self.seed = np.asarray(lower, float), np.asarray(upper, float), int(seed)
+
+    def _features(self, X, space):
+        if space == "log":
+            return (np.log(X) - np.log(self.lower)) / (np.log(self.upper) - np.log(self.lower))
+        return (X - self.lower) / (self.upper - self.lower)
+
+    @staticmethod
+    def _pipeline(degree, C):
+        from sklearn.linear_model import LogisticRegression
+        from sklearn.pipeline import make_pipeline
+        from sklearn.preprocessing import PolynomialFeatures, StandardScaler
+
+        return make_pipeline(PolynomialFeatures(degree=degree), StandardScaler(),
+                             LogisticRegression(C=float(C), solver=CLASSIFIER_SOLVER, max_iter=CLASSIFIER_MAX_ITER))
+
+    def _choose(self, X, labels):
+        """The (space, degree, C) with the least inner-CV Brier score (the first on ties)."""
+        from sklearn.linear_model import LogisticRegression
+        from sklearn.model_selection import StratifiedKFold
+        from sklearn.preprocessing import PolynomialFeatures, StandardScaler
+
+        folds = list(StratifiedKFold(min(CLASSIFIER_CV_FOLDS, int(min(labels.sum(), (~labels).sum()))),
+                                     shuffle=True, random_state=self.seed).split(X, labels))
+        p = {(s, d, C): np.empty(len(labels)) for s in CLASSIFIER_SPACES for d in CLASSIFIER_DEGREES
+             for C in CLASSIFIER_CS}
+        for space in CLASSIFIER_SPACES:
+            for degree in CLASSIFIER_DEGREES:
+                F = PolynomialFeatures(degree=degree).fit_transform(self._features(X, space))
+                for tr, te in folds:  # the features of a fold once, then every C
+                    scale = StandardScaler().fit(F[tr])
+                    Ftr, Fte = scale.transform(F[tr]), scale.transform(F[te])
+                    for C in CLASSIFIER_CS:
+                        head = LogisticRegression(C=C, solver=CLASSIFIER_SOLVER, max_iter=CLASSIFIER_MAX_ITER)
+                        p[space, degree, C][te] = head.fit(Ftr, labels[tr]).predict_proba(Fte)[:, 1]
+        brier = {key: float(np.mean((q - labels) ** 2)) for key, q in p.items()}
+        best = min(brier, key=brier.get)  # dicts keep insertion order: the first of equals
+        return best, brier[best]
+
+    def fit(self, X, labels, choice=None):
+        """Fit on designs (n, d) and bool labels (n,); ``choice`` (space, degree, C) given: no inner CV.
+
+        With the inner CV, ``skill`` is its Brier skill score: 1 - Brier /
+        the Brier of always predicting the share of stop designs (1: perfect,
+        0: no better than the share); NaN when ``choice`` was given.
+        """
+        labels = np.asarray(labels, dtype=bool)
+        self.skill = float("nan")
+        if choice is None:
+            choice, brier = self._choose(X, labels)
+            share = float(np.mean(labels))
+            self.skill = 1.0 - brier / (share * (1.0 - share))
+        self.space, self.degree, self.C = choice
+        F = self._features(X, self.space)
+        self._model = self._pipeline(self.degree, self.C).fit(F, labels)
+        self.train_accuracy = float(self._model.score(F, labels))
+        return self
+
+    def predict_proba(self, X):
+        """P(stop regime) at designs (n, d) -> (n,)."""
+        return self._model.predict_proba(self._features(X, self.space))[:, 1]

@@ -1,0 +1,421 @@
+"""Metamodels that know the orbit regime: a classifier of the stop regime and a smooth model per regime.
+
+The study's responses jump where a design's steady state at a condition
+starts riding a travel stop (at A = 0.05 m: at 1 Hz, RMS ~10 m/s^2 instead of
+~1; MODEL.md section 6.1). On each side of that boundary they are smooth: on
+the paper sample a ``gp`` of one condition's RMS or side force restricted to
+one regime reaches 5-fold CV R^2 0.99-1.00, while one ``gp`` of f1 over both
+regimes reaches 0.82 from rest (SMT's Kriging 0.80). So:
+
+- ``gp_composed`` models what is smooth: per condition (a column of
+  :class:`~pipeline.surrogates.base.ConditionData`: each condition's RMS for
+  f1 and max_rms, its peak side force for f2), a
+  :class:`~pipeline.surrogates.classifier.RegimeClassifier` of that
+  condition's stop regime (where the training designs have both, at least
+  :data:`REGIME_MIN_DESIGNS` each) and a
+  :class:`~pipeline.surrogates.gp.GPSurrogate` per regime. The response is
+  its expectation over the conditions' regimes, composed by the study's own
+  formula (:class:`Composition`: f1 = mean + lambda sigma, max_rms = max,
+  f2 = max), with the regimes drawn together: one uniform u per design, the
+  stop at every condition whose probability exceeds u (a design stop-prone
+  enough for the less likely stop also rides the likelier one: every design
+  with a 2 Hz stop orbit has one at 1 Hz, and the temperatures of a
+  frequency flip together). A condition whose values correlate with an
+  earlier one's (the same frequency at another temperature) shares its
+  kernel hyperparameters, as a multi-output Gaussian process would.
+- ``gp_regimes`` does the same for the response itself with one design-level
+  label (``stop_contact``): no per-condition columns needed.
+
+The classifiers decide the accuracy, not the regressors: given the true
+regimes of the held-out designs the composed f1 reaches CV R^2 1.000 (from
+rest) and 0.994 (worst orbits). With the classifiers, composed f1 CV R^2
+from rest / worst: 0.876 / 0.955 with the regimes drawn together, 0.877 /
+0.935 mixing each condition's values by its probability, 0.868 / 0.936 with
+the conditions' regimes independent, 0.840 / 0.949 with a hard switch at
+p = 0.5. Against those, ``gp_regimes`` 0.863 / 0.964 and one ``gp`` 0.818 /
+0.955. Worst-orbit f1 is won by ``gp_regimes`` because its label there is
+the 1 Hz stop orbit, which a plane in the log design variables separates
+(inner-CV Brier skill 0.96-0.99), while the composed kind must also classify
+the 2 Hz stop (skill 0.72-0.83) and the 3 Hz one (21-28 training designs,
+skill ~0); f2, whose jump is at 1 Hz, is won by the composed kind (CV R^2
+0.990 against 0.989). The fit stage selects per response by CV. SMT's
+mixture of experts (``smt.applications.MOE``, two clusters, Kriging /
+quadratic / RBF experts) reached from-rest f1 CV R^2 0.71 (hard
+recombination) and 0.74 (smooth), f2 0.85, at 30-65 s per fit: it must find
+the boundary by clustering the data it fits, where here the labels are known.
+
+Both kinds expose ``predict_proba_regime(X)`` (the probability of the stop
+regime; composed, the largest over the conditions), so that a design whose
+regime is uncertain can be an infill candidate rather than a trusted
+optimum, and ``predict_std(X)`` (the spread over the regimes plus the
+Kriging deviations; composed, the conditions' Kriging deviations added
+through the composition's Jacobian as if fully correlated: an upper bound to
+first order).
+
+:func:`shared_fits` lets the fit stage fit each per-condition model once for
+the responses composed of the same values (f1 and max_rms both of the RMS)
+and each classifier once for the quantities sharing its labels: within the
+context, identical fits are memoised.
+
+(Over 400 lines by this docstring: the record of what was measured belongs
+with the choices it justifies.)
+"""
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import pickle
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .base import ConditionData, Surrogate, SurrogateFitError, blas_limit
+from .classifier import RegimeClassifier
+from .gp import GPSurrogate
+
+REGIME_MIN_DESIGNS = 10  # fewest training designs of a regime for a classifier and a model of its own
+COMPOSE_CHECK_RTOL = 1e-6  # the composition of the training values must reproduce the training response
+SIMILAR_CORRELATION = 0.9  # a condition correlating this well with an earlier one shares its kernel hyperparameters
+JACOBIAN_STEP = 1e-6  # relative step of the finite-difference Jacobian of a composition (predict_std)
+
+#: The metamodels that need per-condition values (``conditions`` in ``fit``) and a :class:`Composition`.
+COMPOSED = ("gp_composed",)
+
+_MEMO = None  # dict while a shared_fits() context is open
+
+
+@contextlib.contextmanager
+def shared_fits():
+    """Within this context, per-condition fits of identical data and settings are done once."""
+    global _MEMO
+    outer = _MEMO
+    _MEMO = {} if outer is None else outer
+    try:
+        yield
+    finally:
+        _MEMO = outer
+
+
+def _digest(*parts):
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(p.tobytes() if isinstance(p, np.ndarray) else pickle.dumps(p))
+    return h.hexdigest()
+
+
+def _correlation(a, b):
+    """Pearson correlation of two columns (0 when one is constant)."""
+    sa, sb = np.std(a), np.std(b)
+    return 0.0 if sa == 0 or sb == 0 else float(np.mean((a - a.mean()) * (b - b.mean())) / (sa * sb))
+
+
+@dataclass(frozen=True)
+class Composition:
+    """How a response is made of per-condition values: the study's own formula.
+
+    Attributes
+    ----------
+    response : str
+        A name of :data:`pipeline.model.study.RESPONSES` (f1, f2, max_rms).
+    quantity : {"rms", "side"}
+        Which per-condition values it is made of: the RMS body acceleration
+        (f1, max_rms) or the peak side force (f2).
+    settings : StudySettings
+        lambda and the deviation of f1.
+    """
+
+    response: str
+    quantity: str
+    settings: object
+
+    def __call__(self, values):
+        """The response of per-condition values (n, k) -> (n,)."""
+        from ..model.study import RESPONSES
+
+        compute = {r.name: r.compute for r in RESPONSES}[self.response]
+        values = np.asarray(values, dtype=float)
+        rms, side = (values, None) if self.quantity == "rms" else (None, values)
+        return np.asarray(compute(rms, side, self.settings), dtype=float)
+
+    def jacobian(self, values):
+        """d response / d value of each condition (n, k), central differences."""
+        J = np.empty_like(values)
+        for j in range(values.shape[1]):
+            h = JACOBIAN_STEP * np.maximum(np.abs(values[:, j]), 1.0)
+            up, down = values.copy(), values.copy()
+            up[:, j] += h
+            down[:, j] -= h
+            J[:, j] = (self(up) - self(down)) / (2 * h)
+        return J
+
+
+class _RegimeModel:
+    """One quantity: a classifier and a ``gp`` per regime, or one ``gp`` (a regime too rare, no labels)."""
+
+    def __init__(self, lower, upper, seed, log_response):
+        self.lower, self.upper, self.seed, self.log_response = lower, upper, seed, log_response
+
+    def _gp(self, X, y, start, mode):
+        gp = GPSurrogate(self.lower, self.upper, seed=self.seed, log_response=self.log_response)
+        if start is not None:
+            gp._start, gp._mode = start, mode
+        return gp.fit(X, y)
+
+    def fit(self, X, y, labels, start=None, mode="search"):
+        counts = [len(y), 0] if labels is None else [int((~labels).sum()), int(labels.sum())]
+        can_split = labels is not None and min(counts) >= REGIME_MIN_DESIGNS
+        if start is not None and (mode == "search" or (start["two"] and not can_split)):
+            start = None  # a fit from scratch, or the regimes changed: nothing to reuse
+        self.classifier, self.unsplit = None, None
+        if not can_split:
+            self.unsplit = "no regime labels" if labels is None else f"a regime has < {REGIME_MIN_DESIGNS} designs"
+        if can_split and (start is None or start["two"]):
+            choice = None if start is None or mode == "warm" else start["classifier"]
+            self.classifier = _fit_classifier(X, labels, self.lower, self.upper, self.seed, choice)
+        if self.classifier is not None:
+            self.models = [self._gp(X[labels == r], y[labels == r], None if start is None else start["gp"][i], mode)
+                           for i, r in enumerate((False, True))]
+        else:
+            self.models = [self._gp(X, y, None if start is None or start["two"] else start["gp"][0], mode)]
+        self.designs_per_regime = counts
+        return self
+
+    def hyperparameters(self):
+        return {"two": self.classifier is not None,
+                "classifier": None if self.classifier is None else (self.classifier.space, self.classifier.degree,
+                                                                   self.classifier.C),
+                "gp": [m.hyperparameters() for m in self.models]}
+
+    def predict(self, X, with_std=False):
+        """(mixture mean, P(stop), mixture std or None), each (n,)."""
+        calm, stop, p, s_calm, s_stop = self.regime_predictions(X, with_std)
+        mean = p * stop + (1 - p) * calm
+        if not with_std:
+            return mean, p, None
+        mix = p * (s_stop ** 2 + stop ** 2) + (1 - p) * (s_calm ** 2 + calm ** 2) - mean ** 2  # mixture variance
+        return mean, p, np.sqrt(np.maximum(mix, 0.0))
+
+    def regime_predictions(self, X, with_std=False):
+        """(calm, stop, P(stop), std calm, std stop), each (n,); one model: stop = calm, P = 0; stds None."""
+        values = [m.predict(X) for m in self.models]
+        stds = [m.predict_std(X) for m in self.models] if with_std else [None, None]
+        p = np.zeros(len(X)) if self.classifier is None else self.classifier.predict_proba(X)
+        return values[0], values[-1], p, stds[0], stds[-1]
+
+    def describe(self):
+        d = {"regimes": 2 if self.classifier is not None else 1, "designs_per_regime": self.designs_per_regime}
+        if self.unsplit is not None and self.designs_per_regime[1]:
+            d["one_model_because"] = self.unsplit
+        if self.classifier is not None:
+            d.update(classifier_inputs=self.classifier.space, classifier_degree=self.classifier.degree,
+                     classifier_C=self.classifier.C, classifier_cv_brier_skill=self.classifier.skill,
+                     classifier_train_accuracy=self.classifier.train_accuracy)
+        d["gp"] = [{k: m.info[k] for k in ("length_scale", "noise", "condition_number", "fallback")}
+                   for m in self.models]
+        return d
+
+
+def _fit_classifier(X, labels, lower, upper, seed, choice):
+    """A fitted :class:`RegimeClassifier` (``choice`` None: by inner CV), memoised inside :func:`shared_fits`."""
+    key = None
+    if _MEMO is not None:
+        key = _digest("classifier", X, labels, lower, upper, seed, choice)
+        if key in _MEMO:
+            return _MEMO[key]
+    clf = RegimeClassifier(lower, upper, seed).fit(X, labels, choice)
+    if key is not None:
+        _MEMO[key] = clf
+    return clf
+
+
+def _fit_regime_model(X, y, labels, lower, upper, seed, log_response, start, mode):
+    """A fitted :class:`_RegimeModel`, memoised inside :func:`shared_fits`."""
+    key = None
+    if _MEMO is not None:
+        key = _digest(X, y, np.zeros(0) if labels is None else labels, lower, upper, seed, log_response, start, mode)
+        if key in _MEMO:
+            return _MEMO[key], True
+    model = _RegimeModel(lower, upper, seed, log_response).fit(X, y, labels, start, mode)
+    if key is not None:
+        _MEMO[key] = model
+    return model, False
+
+
+class _RegimeBase(Surrogate):
+    """Validation, timing and refits shared by the regime metamodels (they fit natural X and y directly)."""
+
+    def fit(self, X, y, regime=None, conditions=None):
+        self._scale(X)  # validates shape and finiteness
+        X = np.asarray(X, dtype=float)
+        y = np.asarray(y, dtype=float).ravel()
+        if len(y) != len(X) or len(y) < 2:
+            raise ValueError(f"X has {len(X)} rows but y has {len(y)} (need >= 2)")
+        if regime is not None and len(np.ravel(regime)) != len(X):
+            raise ValueError(f"X has {len(X)} rows but regime has {len(np.ravel(regime))}")
+        self._forward(y)  # validates finiteness (and positivity with log_response)
+        t0 = time.perf_counter()
+        self.info = {}
+        with blas_limit():
+            self._fit_parts(X, y, regime, conditions)
+        self.fit_time_s = time.perf_counter() - t0
+        self.n_train = len(y)
+        self._fitted = True
+        return self
+
+    def predict(self, X):
+        self._check_fitted()
+        self._scale(X)
+        with blas_limit():
+            return self._predict_parts(np.asarray(X, dtype=float), with_std=False)[0]
+
+    def predict_std(self, X):
+        """Predictive standard deviation at ``X`` (n, d) -> (n,) (mixture of the regimes' deviations)."""
+        self._check_fitted()
+        self._scale(X)
+        with blas_limit():
+            return self._predict_parts(np.asarray(X, dtype=float), with_std=True)[2]
+
+    def predict_proba_regime(self, X):
+        """Probability that the design at ``X`` (n, d) is in the stop regime -> (n,) (0 without a classifier)."""
+        self._check_fitted()
+        self._scale(X)
+        with blas_limit():
+            return self._predict_parts(np.asarray(X, dtype=float), with_std=False)[1]
+
+
+class RegimeGPSurrogate(_RegimeBase):
+    """A classifier of the design-level stop regime (``regime`` given to ``fit``) and a ``gp`` per regime.
+
+    ``predict`` is the probability-weighted mixture of the two; with no
+    labels or a regime of fewer than :data:`REGIME_MIN_DESIGNS` designs, one
+    ``gp`` on all designs (``info["regimes"] = 1``).
+    """
+
+    name = "gp_regimes"
+
+    def _fit_parts(self, X, y, regime, conditions):
+        labels = None if regime is None else np.asarray(regime, dtype=bool).ravel()
+        self._part, shared = _fit_regime_model(X, y, labels, self.lower, self.upper, self.seed, self.log_response,
+                                               self._start, self._mode)
+        self.info = {**self._part.describe(), "mixture": "probability-weighted", "shared_fit": shared}
+
+    def hyperparameters(self):
+        return self._part.hyperparameters() if self._fitted else None
+
+    def _predict_parts(self, X, with_std):
+        mean, p, std = self._part.predict(X, with_std)
+        return mean, p, std
+
+
+class ComposedSurrogate(_RegimeBase):
+    """Per-condition regime models composed into the response (module docstring).
+
+    Parameters
+    ----------
+    composition : Composition
+        The response and the per-condition quantity it is made of.
+    """
+
+    name = "gp_composed"
+
+    def __init__(self, lower, upper, seed=0, log_response=False, composition=None):
+        super().__init__(lower, upper, seed=seed, log_response=log_response)
+        if composition is None:
+            raise ValueError("gp_composed needs a composition")
+        self.composition = composition
+
+    def clone(self):
+        return type(self)(self.lower, self.upper, seed=self.seed, log_response=self.log_response,
+                          composition=self.composition)
+
+    def _fit_parts(self, X, y, regime, conditions):
+        if not isinstance(conditions, ConditionData):
+            raise SurrogateFitError(f"{self.name} of {self.composition.response} needs the per-condition "
+                                    f"{self.composition.quantity} values of the training designs")
+        V = np.asarray(conditions.values, dtype=float)
+        if V.shape[0] != len(y):
+            raise ValueError(f"X has {len(y)} rows but the per-condition values have {V.shape[0]}")
+        composed = self.composition(V)
+        if not np.allclose(composed, y, rtol=COMPOSE_CHECK_RTOL, atol=0.0):
+            worst = float(np.max(np.abs(composed - y) / np.maximum(np.abs(y), 1e-300)))
+            raise SurrogateFitError(f"{self.name}: {self.composition.response} composed of the per-condition "
+                                    f"values differs from the responses table by up to {worst:.2g} (relative); "
+                                    "were the responses computed with other study settings? rerun the simulate stage")
+        R = conditions.regimes
+        if self._start is not None and len(self._start) != V.shape[1]:
+            self._start, self._mode = None, "search"  # other conditions than the fit started from
+        self.labels = tuple(conditions.labels)
+        self._parts, self._sources, shared = [], [], []
+        for j in range(V.shape[1]):
+            labels = None if R is None else np.asarray(R[:, j], dtype=bool)
+            start, mode, source = self._part_start(V, j)
+            part, hit = _fit_regime_model(X, V[:, j], labels, self.lower, self.upper, self.seed, self.log_response,
+                                          start, mode)
+            self._parts.append(part)
+            self._sources.append(source)
+            shared.append(hit)
+        self.info = {"response": self.composition.response, "quantity": self.composition.quantity,
+                     "mixture": "probability-weighted per condition", "shared_fit": all(shared),
+                     "conditions": {lab: {**p.describe(), "hyperparameters_of": lab if src is None else self.labels[src]}
+                                    for lab, p, src in zip(self.labels, self._parts, self._sources)}}
+
+    def _part_start(self, V, j):
+        """(start, mode, source) of condition ``j``'s fit.
+
+        A condition whose values correlate better than
+        :data:`SIMILAR_CORRELATION` with an earlier, own-fitted condition's
+        (the same frequency at another temperature) shares that condition's
+        hyperparameters (kept fixed, as a multi-output Gaussian process shares
+        its kernel); a refit keeps the sharing and starts the others from
+        their previous hyperparameters.
+        """
+        if self._start is not None:
+            source = self._start[j]["shared_from"]
+            if source is not None:
+                return {**self._parts[source].hyperparameters(), "classifier": self._start[j]["classifier"]}, "fixed", source
+            return self._start[j], self._mode, None
+        for i in range(j):
+            if self._sources[i] is None and _correlation(V[:, i], V[:, j]) > SIMILAR_CORRELATION:
+                return {**self._parts[i].hyperparameters(), "classifier": None}, "fixed", i  # its own classifier
+        return None, "search", None
+
+    def hyperparameters(self):
+        if not self._fitted:
+            return None
+        return [{**p.hyperparameters(), "shared_from": src} for p, src in zip(self._parts, self._sources)]
+
+    def predict_conditions(self, X):
+        """Per-condition predictions at ``X`` (n, d): (mixture means (n, k), P(stop) (n, k))."""
+        self._check_fitted()
+        self._scale(X)
+        out = [p.predict(np.asarray(X, dtype=float)) for p in self._parts]
+        return np.column_stack([o[0] for o in out]), np.column_stack([o[1] for o in out])
+
+    def _predict_parts(self, X, with_std):
+        out = [p.regime_predictions(X, with_std) for p in self._parts]
+        calm, stop, P = (np.column_stack([o[i] for o in out]) for i in range(3))
+        mean, var = self._expected(calm, stop, P)
+        std = None
+        if with_std:  # + the Kriging errors of the conditions, taken as fully correlated: an upper bound, first order
+            s_calm, s_stop = (np.column_stack([o[i] for o in out]) for i in (3, 4))
+            s_gp = np.sqrt(P * s_stop ** 2 + (1 - P) * s_calm ** 2)
+            J = self.composition.jacobian(P * stop + (1 - P) * calm)
+            std = np.sqrt(var + np.sum(np.abs(J) * s_gp, axis=1) ** 2)
+        return mean, P.max(axis=1), std
+
+    def _expected(self, calm, stop, P):
+        """Mean and variance of the response over the conditions' regimes, drawn together.
+
+        One uniform u per design: the design rides the stop at every
+        condition c with u < P[:, c]. Between consecutive sorted
+        probabilities the regimes are fixed, so the expectation is exact
+        with k + 1 compositions.
+        """
+        n, k = P.shape
+        cuts = np.sort(np.column_stack([np.zeros(n), P, np.ones(n)]), axis=1)
+        weights = np.diff(cuts, axis=1)  # (n, k + 1)
+        mids = (cuts[:, :-1] + cuts[:, 1:]) / 2
+        values = np.column_stack([self.composition(np.where(P > mids[:, [i]], stop, calm)) for i in range(k + 1)])
+        mean = np.sum(weights * values, axis=1)
+        return mean, np.sum(weights * (values - mean[:, None]) ** 2, axis=1)
