@@ -16,7 +16,7 @@ PKG := $(shell find pipeline -name '*.py' 2>/dev/null)
 STAGE = $(ISU) $(1) --config $(CONFIG) --skip-current
 
 .DEFAULT_GOAL := help
-.PHONY: help install all sample simulate fit sensitivity optimize verify trajectories report test test-slow benchmark clean browser
+.PHONY: help install all sample simulate fit sensitivity optimize refine verify trajectories audit report test test-slow benchmark clean browser
 
 ## help: list the targets
 help:
@@ -47,37 +47,51 @@ $(DATA)/simulations.parquet: $(DATA)/samples.parquet
 $(DATA)/validation.csv: $(DATA)/simulations.parquet
 	$(call STAGE,fit) && touch $@
 
-$(DATA)/sobol.csv: $(DATA)/validation.csv
-	$(call STAGE,sensitivity) && touch $@
-
-$(DATA)/pareto.csv: $(DATA)/validation.csv
+$(DATA)/pareto_initial.csv: $(DATA)/validation.csv
 	$(call STAGE,optimize) && touch $@
 
-$(DATA)/verification.csv: $(DATA)/pareto.csv
+$(DATA)/infill.parquet: $(DATA)/simulations.parquet $(DATA)/validation.csv $(DATA)/pareto_initial.csv
+	$(call STAGE,refine) && touch $@
+
+$(DATA)/sobol.csv: $(DATA)/infill.parquet
+	$(call STAGE,sensitivity) && touch $@
+
+$(DATA)/verification.csv: $(DATA)/infill.parquet
 	$(call STAGE,verify) && touch $@
 
-$(DATA)/trajectories.parquet: $(CONFIG) $(PKG) | $(STAMP)
+$(DATA)/trajectories.parquet: $(DATA)/infill.parquet
 	$(call STAGE,trajectories) && touch $@
 
+$(DATA)/audit_front.csv: $(CONFIG) $(PKG) | $(STAMP)
+	$(call STAGE,audit) && touch $@
+
+# The report's optional inputs (pipeline/graph.py): the audit, when one has been run.
+AUDITED := $(wildcard $(DATA)/audit_front.csv)
+
 $(DATA)/report/report.html: $(DATA)/samples.parquet $(DATA)/simulations.parquet $(DATA)/validation.csv \
-		$(DATA)/sobol.csv $(DATA)/pareto.csv $(DATA)/verification.csv $(DATA)/trajectories.parquet
+		$(DATA)/sobol.csv $(DATA)/infill.parquet $(DATA)/verification.csv $(DATA)/trajectories.parquet $(AUDITED)
 	$(call STAGE,report) && touch $@
 
 ## sample: Latin-hypercube sample of the design space -> data/<run>/samples.parquet
 sample: $(DATA)/samples.parquet
 ## simulate: full model over every sample x condition (parallel, resumable) -> simulations/responses.parquet
 simulate: $(DATA)/simulations.parquet
-## fit: Kriging / RBF / response-surface metamodels, validated -> validation.csv, metamodels/
+## fit: Kriging / RBF / response-surface metamodels, validated -> validation.csv, metamodels_initial/
 fit: $(DATA)/validation.csv
-## sensitivity: Sobol indices on the metamodels with bootstrap intervals -> sobol.csv
+## optimize: NSGA-II on the metamodels + local polish -> pareto_initial.csv, optimum_initial.json
+optimize: $(DATA)/pareto_initial.csv
+## refine: infill rounds on the front (full model, resumable), refit, reoptimize -> infill.parquet, refine_history.csv, metamodels/, pareto.csv, optimum.json
+refine: $(DATA)/infill.parquet
+## sensitivity: Sobol indices on the final (refined) metamodels with bootstrap intervals -> sobol.csv
 sensitivity: $(DATA)/sobol.csv
-## optimize: NSGA-II on the metamodels + local polish -> pareto.csv, optimum.json
-optimize: $(DATA)/pareto.csv
 ## verify: the full model at the optimum and the front -> verification.csv
 verify: $(DATA)/verification.csv
-## trajectories: the baseline's static curves and steady trajectories for Figs. 7-12 -> trajectories.parquet
+## trajectories: the baseline's static curves and steady trajectories for Figs. 7-12, the optimum's basins -> trajectories.parquet, basins.parquet
 trajectories: $(DATA)/trajectories.parquet
-## report: figures and report.md / report.html from the run's artifacts -> report/
+## audit: NSGA-II on the full model (audit section; not part of all) -> audit_front.csv, audit.json; then make report
+audit: $(DATA)/audit_front.csv
+	@echo "audit done: $(DATA)/audit.json (\`make report\` compares it with the surrogate pipeline)"
+## report: figures and report.md / report.html from the run's artifacts (and the audit, if run) -> report/
 report: $(DATA)/report/report.html
 ## all: the whole study on CONFIG (default configs/paper.yaml; CONFIG=configs/paper-a020.yaml for 0.2 m)
 all: report

@@ -32,15 +32,20 @@ model:
     Cz: 0.7               # discharge coefficient, orifices [-]
     Cd: 0.6               # discharge coefficient, check valve [-]
     k_stop: 1.0e+7        # travel-stop stiffness at the wheel [N/m] (not in the paper; MODEL.md section 6)
+    c_stop: 7.5e+4        # travel-stop damping at full ramp [N s/m] (damping ratio ~0.22 on the stop; 0: lossless)
+    d_stop: 1.0e-3        # penetration over which the stop damping ramps up from 0 (cubic step) [m]
   ride:
-    max_step_s: 1.0e-3    # largest RK4 step [s]
-    min_steps_per_period: 200
-    max_time_s: 300.0     # cap on simulated time per run [s]
+    max_step_s: 0.01      # largest RK4 step [s] (RideSettings' default, measured by benchmarks/step_size.py)
+    min_steps_per_period: 32
+    max_time_s: 300.0     # cap on simulated time of the start from rest [s] (either reading)
     max_orbit: 8          # longest steady-state orbit searched [forcing periods]
-    window_orbits: 5      # reporting window [orbits]
+    window_orbits: 2      # reporting window [orbits]
     rms_rtol: 1.0e-4      # per-period RMS periodic to this relative tolerance
     state_tol: 1.0e-6     # phase-0 state periodic to this (scaled) tolerance
-    shooting: true        # Newton shooting onto the orbit the start from rest approaches
+    shooting: true        # Newton shooting onto the orbit each start approaches
+    start_travel: [-1.0, -0.5, 0.0, 0.25, 0.5]  # starts' wheel travel, fractions of the travel to the stop (-1: L_RE)
+    start_velocity: [-0.5, 0.0, 0.5]  # starts' body velocity x_s'(0) [m/s]; each travel x each velocity (MODEL.md 6.1)
+    start_max_time_s: 150.0  # cap on simulated time of every start but rest [s]
 
 study:
   temperatures_C: [20, 70, 120]
@@ -51,6 +56,7 @@ study:
   rms_limit_m_s2: 25.0    # every condition's RMS acceleration <= this
   L2_min_m: 0.13          # installation limits of the derived crank length
   L2_max_m: 0.19
+  orbit: worst            # worst: every steady state the starts reach (MODEL.md 7) | from_rest: the paper's reading
 
 design_space:             # bounds (the paper gives none; these bracket its baseline and optimum)
   L1: [0.35, 0.60]        # crank-arm length [m]
@@ -73,11 +79,17 @@ simulate:
   progress: true
 
 fit:
-  candidates: [kriging, kriging_regimes, rbf, rbf_regularized, quadratic]  # kriging_regimes: one per stop-contact regime
+  # gp_composed: a Kriging per condition and orbit regime, composed into f1 / max_rms / f2 (needs the
+  # per-condition columns); gp_regimes: a stop-regime classifier and a Kriging per regime. Also available:
+  # gp, kriging, kriging_regimes, rbf, rbf_regularized, quadratic (they did not win a response on this study)
+  candidates: [gp_composed, gp_regimes]
   responses: [f1, f2, max_rms]
   test_fraction: 0.2
   cv_folds: 5
-  criterion: r2           # r2 | rmse, on the held-out test split
+  criterion: r2           # r2 | rmse
+  select_by: cv           # cv (the training split's k-fold CV) | test (the held-out split)
+  cv_hyperparameters: fixed     # CV folds refit with the training-split fit's: fixed | warm | search
+  final_hyperparameters: fixed  # the selected model refit on all designs: fixed | warm | search
   log_responses: false
   seed: 2025
 
@@ -96,13 +108,35 @@ optimize:
   bound: null
   polish: slsqp           # slsqp | nelder-mead | none
 
+refine:                   # adaptive infill between optimize and verify (pipeline/stages/refine.py)
+  max_rounds: 6           # 0: refine off (the final front and optimum are the initial ones)
+  batch_size: 10          # designs simulated per round: the chosen point, front points spread along it, ...
+  boundary_designs: 2     # ... and up to this many near the predicted regime boundary (with a regime classifier)
+  max_designs: 80         # infill budget over all rounds (samples + infill + verified <= 500, half the audit's)
+  tol_f1: 0.01            # converged: |relative error| at the chosen point (predicted before it was simulated)
+  tol_f2: 0.01            #   within these for both objectives ...
+  hv_share: 0.005         #   ... and the verified front's hypervolume grew by less than this share in the round
+  uncertain_band: [0.2, 0.8]  # predicted probability of the stop regime counted as uncertain
+  n_jobs: 2               # parallel simulations (same results for any value)
+  seed: 2025              # the perturbations searched for boundary designs
+
 verify:
   verify_front: true
+  front_points: 20        # Pareto points simulated, spread along the front; all (or 0): every point
 
 trajectories:             # the baseline runs the report's Figs. 7-12 draw
   amplitude_m: 0.2        # Figs. 10-11 of the paper use 0.2 m
   frequency_Hz: 3.0
   temperatures_C: [20, 120]
+
+audit:                    # NSGA-II on the full model, on demand: `make audit` (not part of `make all`)
+  pop_size: 40            # population x generations = 1,000 designs (x the study's conditions)
+  n_gen: 25
+  seed: 2025
+  n_jobs: 2               # parallel simulations (same results for any value)
+  batch_size: 10          # designs per worker call and per checkpoint (resumable after an interrupt)
+  reference_factor: 1.1   # hypervolume reference point = this x the baseline's full-model (f1, f2) ...
+  reference_point: null   # ... unless given here as [f1 m/s^2, f2 N]; the report compares both fronts on it
 
 report:
   figure_dpi: 110

@@ -20,5 +20,17 @@ sensitivity:
 optimize:
   pop_size: 24
   n_gen: 15
+refine:                   # a small infill budget: the whole pipeline stays near a minute
+  max_rounds: 3
+  batch_size: 4
+  boundary_designs: 1
+  max_designs: 12
+  n_jobs: 2
 verify:
   verify_front: true
+  front_points: 8
+audit:                    # `make audit CONFIG=configs/smoke.yaml`: a tiny budget of NSGA-II on the full model
+  pop_size: 12
+  n_gen: 4
+  batch_size: 4
+  n_jobs: 2

@@ -8,9 +8,9 @@ inputs made under another one, naming the stage to rerun.
 
 What an artifact holds follows from its name (:meth:`RunFolder.read`,
 :meth:`RunFolder.write`): ``*.parquet`` and ``*.csv`` a DataFrame, ``*.json``
-a JSON-able dict, ``metamodels`` a folder of joblib files with
-``selection.json``, any other name without extension a folder of files (the
-report).
+a JSON-able dict, ``metamodels`` (and any ``metamodels_<suffix>``, e.g.
+``metamodels_initial``) a folder of joblib files with ``selection.json``, any
+other name without extension a folder of files (the report).
 
 Two writers. The manifest's read-modify-write holds an exclusive
 ``fcntl.flock`` on ``.locks/manifest.lock``, so two stages running at once
@@ -48,6 +48,11 @@ PACKAGES = ("isu-pipeline", "numpy", "scipy", "scikit-learn", "smt", "pymoo", "p
 PRODUCER = graph.producers()
 LOCK_DIR = ".locks"  # in the run folder
 SELECTION_FILE = "selection.json"  # in the metamodels folder: response -> chosen model and its scores
+
+
+def is_models(name: str) -> bool:
+    """True for the name of a metamodels folder artifact: ``metamodels`` or ``metamodels_<suffix>``."""
+    return name == "metamodels" or name.startswith("metamodels_")
 
 
 class ArtifactError(RuntimeError):
@@ -167,7 +172,7 @@ class RunFolder:
             return self.read_table(name)
         if name.endswith(".json"):
             return self.read_json(name)
-        if name == "metamodels":
+        if is_models(name):
             return self.read_models(name)
         raise ArtifactError(f"{name}: a folder of files is an output only; no stage can read it")
 
@@ -177,7 +182,7 @@ class RunFolder:
             return self.write_table(name, value, stage)
         if name.endswith(".json"):
             return self.write_json(name, value, stage)
-        if name == "metamodels":
+        if is_models(name):
             return self.write_models(name, value, stage)
         return self.write_files(name, value, stage)
 
@@ -244,7 +249,7 @@ class RunFolder:
             selection = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError):
             raise ArtifactError(f"{path} is missing or corrupted: rerun `make {PRODUCER.get(name, 'fit')}`") from None
-        return {r: self.read_object(f"{name}/{r}.joblib") for r in selection}
+        return {r: self.read_object(f"{name}/{r}.joblib", stage=PRODUCER.get(name, "fit")) for r in selection}
 
     def write_files(self, name: str, files: dict, stage: str):
         """A folder of files: file name -> bytes, str (UTF-8 text) or DataFrame (CSV)."""
@@ -272,14 +277,14 @@ class RunFolder:
             joblib.dump(obj, tmp)
         return path
 
-    def read_object(self, name: str):
+    def read_object(self, name: str, stage: str = "fit"):
         import joblib
 
         path = self.path / name
         try:
             return joblib.load(path)
         except Exception as e:
-            raise ArtifactError(f"{path} cannot be read ({type(e).__name__}): rerun `make fit`") from None
+            raise ArtifactError(f"{path} cannot be read ({type(e).__name__}): rerun `make {stage}`") from None
 
     def subdir(self, name: str) -> Path:
         p = self.path / name
@@ -315,13 +320,16 @@ def _flock(path: Path, on_wait=None):
 class BatchStore:
     """Checkpoints of the simulate stage: one pair of Parquet files per finished batch.
 
-    Batches live under ``simulate_batches/<lineage>-b<batch_size>/``; a change
-    of config (lineage) or batch size starts a fresh folder, so a resume never
-    mixes batches of two configs.
+    Batches live under ``<root>/<lineage>-b<batch_size>/`` (``root``
+    ``simulate_batches``; the refine stage's rounds: :class:`RoundStores`); a
+    change of config (lineage) or batch size starts a fresh folder, so a resume
+    never mixes batches of two configs. ``stage`` is named in error messages.
     """
 
-    def __init__(self, folder: RunFolder, lineage: str, batch_size: int):
-        root = folder.path / "simulate_batches"
+    def __init__(self, folder: RunFolder, lineage: str, batch_size: int, root: str = "simulate_batches",
+                 stage: str = "simulate"):
+        root = folder.path / root
+        self.stage = stage
         self.dir = root / f"{lineage}-b{batch_size}"
         self.dir.mkdir(parents=True, exist_ok=True)
         for other in root.iterdir():
@@ -355,5 +363,34 @@ class BatchStore:
                 for p in (ps, pr):
                     p.unlink(missing_ok=True)
                 raise ArtifactError(f"checkpoint batch {b} in {self.dir} was damaged ({type(e).__name__}) and "
-                                    f"has been removed: rerun `make simulate` to recompute it") from None
+                                    f"has been removed: rerun `make {self.stage}` to recompute it") from None
         return pd.concat(sims, ignore_index=True), pd.concat(resp, ignore_index=True)
+
+
+class RoundStores:
+    """Checkpoints of the refine stage: a :class:`BatchStore` per round.
+
+    Round k's batches live under
+    ``refine_batches/<lineage>/round_<k>/<plan>-b<batch_size>/``, ``plan`` a
+    digest of the designs the round simulates: a rerun after an interrupt plans
+    the same designs (the stage is deterministic) and resumes them, another plan
+    starts afresh (its round's other folders are removed). The folders of other
+    lineages are removed when the stage starts.
+    """
+
+    ROOT = "refine_batches"
+
+    def __init__(self, folder: RunFolder, lineage: str):
+        import shutil
+
+        self.folder, self.lineage = folder, lineage
+        root = folder.path / self.ROOT
+        (root / lineage).mkdir(parents=True, exist_ok=True)
+        for other in root.iterdir():
+            if other.is_dir() and other.name != lineage:
+                shutil.rmtree(other, ignore_errors=True)
+
+    def round(self, k: int, plan: str, batch_size: int) -> BatchStore:
+        """The store of round ``k`` (from 1) for the designs digested as ``plan``."""
+        return BatchStore(self.folder, plan, batch_size, root=f"{self.ROOT}/{self.lineage}/round_{k:03d}",
+                          stage="refine")

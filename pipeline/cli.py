@@ -4,6 +4,16 @@
 All output is in SI units (temperatures in degC). ``--json`` prints one JSON
 document on stdout and nothing else. Bad input prints one line naming the
 argument, the value and what is allowed, and exits with code 2.
+
+``isu evaluate --json`` is a contract (an independent implementation of
+MODEL.md is checked against it): the reading (``orbit``: ``worst`` or
+``from_rest``), per condition its figures (in the worst reading the envelope
+over its orbits), the ``orbits`` list (:data:`ORBIT_KEYS`, largest RMS first),
+``n_orbits``, ``n_starts``, ``n_failed_starts``; the objectives, ``feasible``
+and the ``violations`` that make a design infeasible (:func:`violations`).
+
+(Over 400 lines: that contract, its table and its violations stay next to the
+command that prints them.)
 """
 from __future__ import annotations
 
@@ -17,6 +27,7 @@ from . import graph
 from .config import ConfigError, load_config, parse_config
 from .jsonable import jsonable
 from .model.parameters import CHARGE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES
+from .model.study import ORBIT_CHOICES
 
 EXIT_USAGE = 2
 EXIT_STAGE = 1
@@ -107,6 +118,104 @@ def _model_inputs(args):
 
 # -- commands ----------------------------------------------------------------
 
+#: Figures of each orbit in the ``orbits`` list of ``isu evaluate --json`` (the contract MODEL.md is checked by).
+ORBIT_KEYS = ("rms_acceleration", "peak_acceleration", "max_side_force", "travel_min", "travel_max",
+              "stop_penetration", "stop_force_peak", "orbit_periods", "basin_share", "from_rest")
+#: Figures of each condition (in the worst reading the envelope over its orbits).
+CONDITION_KEYS = ("rms_acceleration", "peak_acceleration", "max_side_force", "travel_min", "travel_max",
+                  "stop_penetration", "stop_force_peak", "orbit_periods", "settle_time")
+
+
+def _orbits_of(res, i, j):
+    """Orbits of design i at condition j (largest RMS first, dicts of :data:`ORBIT_KEYS`) and the counts
+    ``n_orbits``, ``n_starts``, ``n_failed_starts``."""
+    idx = res.orbits.of(i, j)
+    orbits = [{key: getattr(res.orbits, key)[o] for key in ORBIT_KEYS} for o in idx]
+    counts = {name: int(getattr(res, name)[i, j]) for name in ("n_orbits", "n_starts", "n_failed_starts")}
+    return orbits, counts
+
+
+def _failed_start_reasons(res, i, j):
+    """Reasons of the failed starts of design i at condition j, most common first (e.g. ``["arm_vertical"]``)."""
+    import numpy as np
+
+    from .model.ride import reasons
+
+    s = res.starts
+    codes = s.status_code[(s.design == i) & (s.condition == j) & (s.orbit < 0)]
+    names, counts = np.unique(reasons(codes).astype(str), return_counts=True)
+    return [str(n) for n in names[np.argsort(-counts, kind="stable")]]
+
+
+def _condition_docs(res, settings, i=0):
+    """Per condition of design i: the condition, status, figures (in the worst reading the envelope over
+    its orbits), ``orbits``, ``n_orbits``, ``n_starts``, ``n_failed_starts``."""
+    r, nc = res.rides, len(settings.conditions)
+    conds = []
+    for j, c in enumerate(settings.conditions):
+        k = i * nc + j
+        orbits, counts = _orbits_of(res, i, j)
+        conds.append({"temperature_C": c.temperature_C, "frequency_Hz": c.frequency_Hz,
+                      "amplitude_m": c.amplitude_m, "status": str(r.status[k]), "message": str(r.message[k]),
+                      **{key: getattr(r, key)[k] for key in CONDITION_KEYS}, "orbits": orbits, **counts})
+    return conds
+
+
+def _where(c):
+    return f"{c['temperature_C']:g} degC, {c['frequency_Hz']:g} Hz, {c['amplitude_m']:g} m"
+
+
+def violations(L2, conds, settings, reading, start_reasons=None):
+    """Why a design is infeasible: one entry per failed constraint (empty when feasible).
+
+    Parameters
+    ----------
+    L2 : float
+        Crank length [m] (NaN when the arm cannot reach the travel).
+    conds : list of dict
+        :func:`_condition_docs` of the design.
+    settings : StudySettings
+        Limits: ``L2_min``, ``L2_max`` [m], ``rms_limit`` [m/s^2].
+    reading : {"worst", "from_rest"}
+        With ``worst`` a failed start makes the design infeasible.
+    start_reasons : list of list of str, optional
+        Per condition, the reasons of its failed starts (named in the message).
+
+    Returns
+    -------
+    list of dict
+        ``constraint`` (``L2_min``, ``L2_max``, ``rms_limit``, ``failed_start``, ``condition_failed``),
+        ``value``, ``limit``, ``message``; the per-condition ones also the condition's
+        ``temperature_C``, ``frequency_Hz``, ``amplitude_m`` and, for ``rms_limit``, ``orbit`` (its
+        index in the condition's ``orbits`` list, 0 = the largest RMS).
+    """
+    out = []
+    if L2 == L2 and L2 < settings.L2_min:
+        out.append({"constraint": "L2_min", "value": L2, "limit": settings.L2_min,
+                    "message": f"L2 = {L2:.5f} m < {settings.L2_min:g} m"})
+    if L2 == L2 and L2 > settings.L2_max:
+        out.append({"constraint": "L2_max", "value": L2, "limit": settings.L2_max,
+                    "message": f"L2 = {L2:.5f} m > {settings.L2_max:g} m"})
+    for j, c in enumerate(conds):
+        where = {k: c[k] for k in ("temperature_C", "frequency_Hz", "amplitude_m")}
+        if c["status"] != "ok":
+            out.append({"constraint": "condition_failed", "value": None, "limit": None, **where,
+                        "message": f"{_where(c)}: failed: {c['message']}"})
+            continue
+        for o, orbit in enumerate(c["orbits"]):
+            if orbit["rms_acceleration"] > settings.rms_limit:
+                of = f" (orbit {o + 1} of {len(c['orbits'])})" if len(c["orbits"]) > 1 else ""
+                out.append({"constraint": "rms_limit", "value": orbit["rms_acceleration"],
+                            "limit": settings.rms_limit, **where, "orbit": o,
+                            "message": f"RMS = {orbit['rms_acceleration']:.4g} m/s^2 > {settings.rms_limit:g} m/s^2 "
+                                       f"at {_where(c)}{of}"})
+        if reading == "worst" and c["n_failed_starts"]:
+            why = f" ({', '.join(start_reasons[j])})" if start_reasons else ""
+            out.append({"constraint": "failed_start", "value": c["n_failed_starts"], "limit": 0, **where,
+                        "message": f"{c['n_failed_starts']} of {c['n_starts']} starts failed at {_where(c)}{why}"})
+    return out
+
+
 def cmd_evaluate(args):
     from .model.study import OBJECTIVES, evaluate_designs
 
@@ -116,41 +225,61 @@ def cmd_evaluate(args):
     freqs = parse_list("frequency", args.frequency, positive=True) if args.frequency is not None else None
     amp = parse_list("amplitude", args.amplitude, positive=True)[0] if args.amplitude is not None else None
     full_study = args.temperature is None and args.frequency is None
-    settings = st.settings(temperatures_C=temps, frequencies_Hz=freqs, amplitude_m=amp)
+    reading = _choice("orbit", args.orbit, ORBIT_CHOICES) if args.orbit else st.orbit
+    settings = st.settings(temperatures_C=temps, frequencies_Hz=freqs, amplitude_m=amp, orbit=reading)
     res = evaluate_designs([design], settings, params, eos=eos, ride_settings=cfg.model.ride.settings())
-    r = res.rides
-    conds = []
-    for j, c in enumerate(settings.conditions):
-        conds.append({
-            "temperature_C": c.temperature_C, "frequency_Hz": c.frequency_Hz, "amplitude_m": c.amplitude_m,
-            "status": str(r.status[j]), "message": str(r.message[j]),
-            "rms_acceleration": r.rms_acceleration[j], "peak_acceleration": r.peak_acceleration[j],
-            "max_side_force": r.max_side_force[j], "travel_min": r.travel_min[j], "travel_max": r.travel_max[j],
-            "stop_penetration": r.stop_penetration[j], "stop_force_peak": r.stop_force_peak[j],
-            "orbit_periods": int(r.orbit_periods[j]), "settle_time": r.settle_time[j],
-        })
+    conds = _condition_docs(res, settings)
+    why = violations(float(res.L2[0]), conds, settings, reading,
+                     [_failed_start_reasons(res, 0, j) for j in range(len(conds))])
     doc = {
-        "design": design, "L2": res.L2[0], "eos": eos, "charge": params.charge, "conditions": conds,
+        "design": design, "L2": res.L2[0], "eos": eos, "charge": params.charge, "orbit": reading,
+        "conditions": conds,
         **{o.name: getattr(res, o.name)[0] if full_study else None for o in OBJECTIVES},
-        "feasible": bool(res.feasible[0]),
+        "feasible": bool(res.feasible[0]), "violations": why,
     }
     doc = jsonable(doc)
     if args.json:
         print(json.dumps(doc))
         return 0
+    _print_evaluation(doc, st, full_study)
+    return 0
+
+
+def _orbits_note(c):
+    """'  2 orbits: 7.73 / 1.13 from rest' for a condition with more than one orbit (RMS [m/s^2], largest first),
+    and '  8 of 15 starts failed' when some (not all) of its starts failed."""
+    note = ""
+    if len(c["orbits"]) > 1:
+        rms = " / ".join(_fmt(o["rms_acceleration"], ".3g") + ("" if o["orbit_periods"] else " non-periodic")
+                         + (" from rest" if o["from_rest"] else "") for o in c["orbits"])
+        note += f"  {len(c['orbits'])} orbits: {rms}"
+    if c["status"] == "ok" and c["n_failed_starts"]:
+        note += f"  {c['n_failed_starts']} of {c['n_starts']} starts failed"
+    return note
+
+
+def _print_evaluation(doc, st, full_study):
+    """The readable form of ``isu evaluate``: a table of the conditions, the objectives, feasibility and why."""
+    from .model.study import OBJECTIVES
+
+    design = doc["design"]
     print(f"design  {', '.join(f'{k}={v:g}' for k, v in design.items())}   L2 = {_fmt(doc['L2'], '.5f')} m   "
-          f"eos {eos}, charge {params.charge}")
+          f"eos {doc['eos']}, charge {doc['charge']}, orbit {doc['orbit']}")
     print(f"{'T [degC]':>9} {'f [Hz]':>7} {'A [m]':>6} {'status':>7} {'RMS [m/s2]':>11} {'peak [m/s2]':>12} "
           f"{'max|Fcs| [N]':>13} {'w min [m]':>10} {'w max [m]':>10} {'stop [m]':>9}")
     for c in doc["conditions"]:
         print(f"{c['temperature_C']:9g} {c['frequency_Hz']:7g} {c['amplitude_m']:6g} {c['status']:>7} "
               f"{_fmt(c['rms_acceleration'], '11.4f')} {_fmt(c['peak_acceleration'], '12.3f')} "
               f"{_fmt(c['max_side_force'], '13.1f')} {_fmt(c['travel_min'], '10.4f')} {_fmt(c['travel_max'], '10.4f')} "
-              f"{_fmt(c['stop_penetration'], '9.4f')}" + (f"  {c['message']}" if c["message"] else ""))
+              f"{_fmt(c['stop_penetration'], '9.4f')}" + _orbits_note(c)
+              + (f"  {c['message']}" if c["message"] else ""))
+    why = "".join(f"; {v['message']}" if i else f" ({v['message']}" for i, v in enumerate(doc["violations"]))
+    why += ")" if why else ""
     if full_study:
         print("   ".join(f"{o.label} = {_fmt(doc[o.name], '.6g')} {o.unit}" for o in OBJECTIVES)
-              + f"   (lambda = {st.robustness_weight:g})   feasible: {doc['feasible']}")
-    return 0
+              + f"   (lambda = {st.robustness_weight:g})   feasible: {doc['feasible']}{why}")
+    else:
+        print(f"feasible (these conditions only): {doc['feasible']}{why}")
 
 
 def _fmt(v, spec):
@@ -252,6 +381,8 @@ def build_parser():
     e.add_argument("--amplitude", help="road amplitude [m] (default: the config's)")
     e.add_argument("--eos", help=f"equation of state: {', '.join(EOS_CHOICES)}")
     e.add_argument("--charge", help=f"charge rule: {', '.join(CHARGE_CHOICES)}")
+    e.add_argument("--orbit", help=f"reading of each condition: {', '.join(ORBIT_CHOICES)} (every steady state "
+                                   "the grid of starts reaches, or the one from rest; default: the config's)")
     e.add_argument("--config", help="YAML config (default: the built-in paper study)")
     e.add_argument("--json", action="store_true", help="print one JSON document")
     e.set_defaults(func=cmd_evaluate)

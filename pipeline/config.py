@@ -14,6 +14,7 @@ import copy
 import difflib
 import hashlib
 import json
+import math
 from pathlib import Path
 from typing import Literal, Optional
 
@@ -24,14 +25,15 @@ from . import graph
 from .model.parameters import (CHARGE_CHOICES, CHECK_VALVE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES,
                                KELVIN_OFFSET, ISUParameters)
 from .model.ride import RideSettings
-from .model.study import OBJECTIVES, RESPONSES, StudySettings
-from .surrogates import METAMODELS
+from .model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, StudySettings
+from .surrogates import DEFAULT_CANDIDATES, METAMODELS, REFIT_MODES
 
-STAGES = graph.stage_names()
+#: The stages ``isu run`` / ``make all`` run, in order (the on-demand ``audit`` is not among them).
+STAGES = graph.default_stages()
 
 #: Config keys the outputs of each stage depend on (its lineage, from the graph): a stage refuses
 #: inputs whose lineage differs from the current config's.
-LINEAGE = {name: graph.lineage_params(name) for name in STAGES}
+LINEAGE = {name: graph.lineage_params(name) for name in graph.stage_names()}
 
 
 def code_digest(stage: str) -> str:
@@ -69,7 +71,8 @@ class RunSection(_Section):
 #: RideSection key -> RideSettings field (the config names carry the unit); the defaults are RideSettings'.
 _RIDE_FIELDS = {"max_step_s": "max_step", "min_steps_per_period": "min_steps_per_period", "max_time_s": "max_time",
                 "max_orbit": "max_orbit", "window_orbits": "window_orbits", "rms_rtol": "rms_rtol",
-                "state_tol": "state_tol", "shooting": "shooting"}
+                "state_tol": "state_tol", "shooting": "shooting", "start_travel": "start_travel",
+                "start_velocity": "start_velocity", "start_max_time_s": "start_max_time"}
 _RIDE = RideSettings()
 _STUDY = StudySettings(conditions=())
 
@@ -85,6 +88,22 @@ class RideSection(_Section):
     rms_rtol: float = Field(_RIDE.rms_rtol, gt=0, lt=1)
     state_tol: float = Field(_RIDE.state_tol, gt=0, lt=1)
     shooting: bool = _RIDE.shooting
+    # The grid of starts of each condition (MODEL.md section 6.1; the worst reading runs them all):
+    start_travel: tuple[float, ...] = _RIDE.start_travel  # fractions of the travel to the stop on that side
+    start_velocity: tuple[float, ...] = _RIDE.start_velocity  # body velocity x_s'(0) [m/s]
+    start_max_time_s: float = Field(_RIDE.start_max_time, gt=0)  # cap of every start but rest [s]
+
+    @field_validator("start_travel", "start_velocity")
+    @classmethod
+    def _grid_of_starts(cls, v, info):
+        travel = info.field_name == "start_travel"
+        bad = [x for x in v if not math.isfinite(x) or (travel and not -1.0 <= x <= 1.0)]
+        if bad:
+            raise ValueError(f"{bad[0]!r} is not allowed: need " + ("fractions of the travel to the stop on that "
+                             "side, in [-1, 1]" if travel else "finite body velocities [m/s]"))
+        if 0.0 not in v or len(set(v)) != len(v):
+            raise ValueError("need distinct values, 0 among them (the start from rest)")
+        return v
 
     def settings(self) -> RideSettings:
         return RideSettings(**{field: getattr(self, key) for key, field in _RIDE_FIELDS.items()})
@@ -127,6 +146,7 @@ class StudySection(_Section):
     rms_limit_m_s2: float = Field(_STUDY.rms_limit, gt=0)
     L2_min_m: float = Field(_STUDY.L2_min, gt=0)
     L2_max_m: float = Field(_STUDY.L2_max, gt=0)
+    orbit: Literal[ORBIT_CHOICES] = _STUDY.orbit  # worst: every steady state (MODEL.md 7) | from_rest: the paper's
 
     @field_validator("frequencies_Hz")
     @classmethod
@@ -147,7 +167,7 @@ class StudySection(_Section):
             raise ValueError(f"L2_min_m={self.L2_min_m} must be below L2_max_m={self.L2_max_m}")
         return self
 
-    def settings(self, temperatures_C=None, frequencies_Hz=None, amplitude_m=None) -> StudySettings:
+    def settings(self, temperatures_C=None, frequencies_Hz=None, amplitude_m=None, orbit=None) -> StudySettings:
         """The study settings, over the full grid of temperatures x frequencies.
 
         Parameters
@@ -157,12 +177,14 @@ class StudySection(_Section):
             ``--frequency``) [degC], [Hz].
         amplitude_m : float, optional
             Road amplitude instead of the section's [m].
+        orbit : {"worst", "from_rest"}, optional
+            The reading instead of the section's (the CLI's ``--orbit``).
         """
         pick = lambda given, own: own if given is None else given
         return StudySettings.grid(pick(temperatures_C, self.temperatures_C), pick(frequencies_Hz, self.frequencies_Hz),
                                   pick(amplitude_m, self.amplitude_m), robustness_weight=self.robustness_weight,
                                   deviation=self.deviation, rms_limit=self.rms_limit_m_s2, L2_min=self.L2_min_m,
-                                  L2_max=self.L2_max_m)
+                                  L2_max=self.L2_max_m, orbit=pick(orbit, self.orbit))
 
 
 class DesignSpaceSection(_Section):
@@ -221,13 +243,26 @@ SELECTIONS = ("knee", "weighted", *(f"{o.name}_bound" for o in OBJECTIVES))
 
 
 class FitSection(_Section):
-    candidates: list[Literal[METAMODELS]] = Field(default_factory=lambda: list(METAMODELS), min_length=1)
+    """Metamodel candidates, validation and selection (:mod:`pipeline.stages.fit`)."""
+
+    candidates: list[Literal[METAMODELS]] = Field(default_factory=lambda: list(DEFAULT_CANDIDATES), min_length=1)
     responses: list[Literal[RESPONSE_NAMES]] = Field(default_factory=lambda: list(RESPONSE_NAMES), min_length=1)
     test_fraction: float = Field(0.2, gt=0, lt=1)
     cv_folds: int = Field(5, ge=2)
     criterion: Literal["r2", "rmse"] = "r2"
+    select_by: Literal["cv", "test"] = "cv"  # the split whose score selects: CV of the training split, or test
+    # the CV folds' refits from the training-split fit: keep its hyperparameters, re-optimise from them, or not
+    cv_hyperparameters: Literal[REFIT_MODES] = "fixed"
+    final_hyperparameters: Literal[REFIT_MODES] = "fixed"  # the selected model's refit on all designs
     log_responses: bool = False  # fit log(y) (positive responses spanning decades)
     seed: int = 2025
+
+    @field_validator("candidates")
+    @classmethod
+    def _distinct(cls, v):
+        if len(set(v)) != len(v):
+            raise ValueError(f"candidates {v}: each name at most once")
+        return v
 
 
 class SensitivitySection(_Section):
@@ -269,8 +304,45 @@ class OptimizeSection(_Section):
         return self
 
 
+class RefineSection(_Section):
+    """Adaptive infill between optimize and verify (:mod:`pipeline.stages.refine`)."""
+
+    max_rounds: int = Field(6, ge=0)  # 0: refine off (the final front and optimum are the initial ones)
+    batch_size: int = Field(10, ge=1)  # designs simulated per round (front points, the chosen one included)
+    boundary_designs: int = Field(2, ge=0)  # of batch_size: near the predicted regime boundary (with a classifier)
+    max_designs: int = Field(80, ge=1)  # budget of infill designs over all rounds
+    tol_f1: float = Field(0.01, gt=0)  # relative error at the chosen point, prediction made before it was simulated
+    tol_f2: float = Field(0.01, gt=0)
+    hv_share: float = Field(0.005, gt=0)  # the verified front's hypervolume changed by less than this in a round
+    uncertain_band: tuple[float, float] = (0.2, 0.8)  # predicted stop-regime probability counted as uncertain
+    n_jobs: int = Field(2, ge=1)  # parallel simulations (not in the lineage: same results)
+    seed: int = 2025  # the perturbations that look for boundary designs
+
+    @field_validator("uncertain_band")
+    @classmethod
+    def _band(cls, v):
+        if not 0.0 <= v[0] < v[1] <= 1.0:
+            raise ValueError("need [low, high] with 0 <= low < high <= 1 (probabilities of the stop regime)")
+        return v
+
+    @model_validator(mode="after")
+    def _room_for_the_front(self):
+        if self.boundary_designs >= self.batch_size:
+            raise ValueError(f"boundary_designs={self.boundary_designs} must be below batch_size={self.batch_size} "
+                             "(each round simulates the chosen point)")
+        return self
+
+
 class VerifySection(_Section):
-    verify_front: bool = True  # also run the full model at every Pareto point
+    verify_front: bool = True  # also run the full model at Pareto points
+    front_points: int | Literal["all"] = 20  # how many, spread along the front; "all" or 0: every point
+
+    @field_validator("front_points", mode="before")
+    @classmethod
+    def _count_or_all(cls, v):
+        if v == "all" or (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
+            return v
+        raise ValueError("must be an integer >= 0 or 'all' (0 or 'all': every Pareto point)")
 
 
 class TrajectoriesSection(_Section):
@@ -284,6 +356,30 @@ class TrajectoriesSection(_Section):
     @classmethod
     def _above_zero_K(cls, v):
         return _above_absolute_zero(v)
+
+
+class AuditSection(_Section):
+    """NSGA-II on the full model, run on demand (``make audit``; :mod:`pipeline.stages.audit`).
+
+    The hypervolumes of the audit's front and of the surrogate pipeline's
+    verified front share one reference point: ``reference_point`` when given,
+    else ``reference_factor`` x the baseline design's full-model (f1, f2).
+    """
+
+    pop_size: int = Field(40, ge=4)
+    n_gen: int = Field(25, ge=1)  # pop_size x n_gen designs (the initial population counts as generation 1)
+    seed: int = 2025
+    n_jobs: int = Field(2, ge=1)  # parallel simulations (not in the lineage: same results)
+    batch_size: int = Field(10, ge=1)  # designs per worker call and per checkpoint (not in the lineage)
+    reference_factor: float = Field(1.1, gt=0)  # reference point = this x the baseline's full-model (f1, f2)
+    reference_point: Optional[tuple[float, float]] = None  # explicit (f1 [m/s^2], f2 [N]) instead of the factor
+
+    @field_validator("reference_point")
+    @classmethod
+    def _finite_positive(cls, v):
+        if v is not None and not all(math.isfinite(x) and x > 0 for x in v):
+            raise ValueError("need [f1, f2], finite and > 0 (m/s^2, N), or null for the reference_factor rule")
+        return v
 
 
 class ReportSection(_Section):
@@ -300,8 +396,10 @@ class Config(_Section):
     fit: FitSection = FitSection()
     sensitivity: SensitivitySection = SensitivitySection()
     optimize: OptimizeSection = OptimizeSection()
+    refine: RefineSection = RefineSection()
     verify: VerifySection = VerifySection()
     trajectories: TrajectoriesSection = TrajectoriesSection()
+    audit: AuditSection = AuditSection()
     report: ReportSection = ReportSection()
 
     def lineage_hash(self, stage: str) -> str:

@@ -5,9 +5,10 @@ writes, the config keys its own computation reads and its source files.
 Everything else is derived from :data:`GRAPH` here: the run order, the
 upstream stages of a stage, its lineage (the config keys and code its outputs
 depend on), which stage writes an artifact (for "rerun `make <stage>`"
-messages), the CLI's stage subcommands, ``isu run`` and the report's stage
-order. The Makefile is written by hand; ``tests/unit/test_graph.py`` checks
-its stage targets and prerequisites against this graph.
+messages), the CLI's stage subcommands, ``isu run`` (every stage but the
+on-demand ones, :func:`default_stages`) and the report's stage order. The
+Makefile is written by hand; ``tests/unit/test_graph.py`` checks its stage
+targets and prerequisites against this graph.
 
 Adding a stage: a module in ``pipeline/stages/`` with a ``run`` function, one
 :class:`Node` below, its config section in :mod:`pipeline.config`, a Makefile
@@ -23,9 +24,9 @@ contents, ``section`` is the node's config section, ``ctx`` the
 ``resources`` the node's :attr:`Node.resources`; the function returns exactly
 the node's outputs. What an artifact name holds in memory is fixed by its
 form (:mod:`pipeline.artifacts` reads and writes it): ``*.parquet`` and
-``*.csv`` a DataFrame, ``*.json`` a JSON-able dict, ``metamodels`` a dict
-response -> fitted metamodel, ``report`` a dict file name -> bytes, str or
-DataFrame.
+``*.csv`` a DataFrame, ``*.json`` a JSON-able dict, ``metamodels`` and
+``metamodels_<suffix>`` a dict response -> fitted metamodel, ``report`` a
+dict file name -> bytes, str or DataFrame.
 
 This module imports nothing from the package: it is data.
 """
@@ -46,6 +47,12 @@ class Node:
         ``"module:function"``, imported when the stage runs.
     inputs : tuple of str
         Artifact names it reads; each is written by exactly one upstream node.
+    optional : tuple of str
+        Artifact names it reads only when they exist and are current (written
+        by an earlier node, e.g. an on-demand one); they are passed in
+        ``inputs`` only then, and are not part of its lineage or upstream. A
+        stage is also out of date when one of them is current and newer than
+        its outputs.
     outputs : tuple of str
         Artifact names it writes. The first is the stage's file in the Makefile
         (see :func:`make_file`).
@@ -58,10 +65,16 @@ class Node:
         and the code of every upstream node.
     section : str or None
         Config section passed to the function (None: the node's name).
+    on_demand : bool
+        Not run by ``isu run`` / ``make all`` (:func:`default_stages`); only by
+        its own command (``isu <name>``, ``make <name>``).
     resources : tuple of str
-        Extra keyword arguments the runner passes: ``"store"`` (the simulate
-        stage's checkpoint :class:`~pipeline.artifacts.BatchStore`),
-        ``"manifest"`` (the run's manifest dict).
+        Extra keyword arguments the runner passes: ``"store"`` (the stage's
+        checkpoint :class:`~pipeline.artifacts.BatchStore`, under
+        ``<stage>_batches/``),
+        ``"round_stores"`` (the refine stage's checkpoints, a
+        :class:`~pipeline.artifacts.RoundStores`), ``"manifest"`` (the run's
+        manifest dict).
     """
 
     name: str
@@ -72,6 +85,8 @@ class Node:
     code: tuple[str, ...]
     section: str | None = None
     resources: tuple[str, ...] = ()
+    optional: tuple[str, ...] = ()
+    on_demand: bool = False
 
     @property
     def section_name(self) -> str:
@@ -92,38 +107,58 @@ GRAPH: tuple[Node, ...] = (
          params=("model", "study", "simulate.max_failed_share"),  # n_jobs, batch_size: same results
          code=("stages/simulate.py", _MODEL_CODE), resources=("store",)),
     Node("fit", "pipeline.stages.fit:run",
-         inputs=("responses.parquet",), outputs=("validation.csv", "predictions.csv", "metamodels"),
-         params=("fit",), code=("stages/fit.py", "surrogates.py", "jsonable.py")),
-    Node("sensitivity", "pipeline.stages.sensitivity:run",
-         inputs=("metamodels",), outputs=("sobol.csv",),
-         params=("sensitivity",), code=("stages/sensitivity.py",)),
+         inputs=("responses.parquet",), outputs=("validation.csv", "predictions.csv", "metamodels_initial"),
+         params=("fit",), code=("stages/fit.py", "surrogates/*.py", "jsonable.py")),
     Node("optimize", "pipeline.stages.optimize:run",
-         inputs=("metamodels",), outputs=("pareto.csv", "optimum.json"),
+         inputs=("metamodels_initial",), outputs=("pareto_initial.csv", "optimum_initial.json"),
          params=("optimize",), code=("stages/optimize.py", "jsonable.py")),
+    Node("refine", "pipeline.stages.refine:run",
+         inputs=("responses.parquet", "metamodels_initial", "pareto_initial.csv", "optimum_initial.json"),
+         outputs=("infill.parquet", "refine_history.csv", "metamodels", "pareto.csv", "optimum.json"),
+         params=("refine.max_rounds", "refine.batch_size", "refine.boundary_designs", "refine.max_designs",
+                 "refine.tol_f1", "refine.tol_f2", "refine.hv_share", "refine.uncertain_band", "refine.seed",
+                 "verify.verify_front", "verify.front_points"),  # n_jobs: same results; verify.*: the designs it counts
+         code=("stages/refine.py",), resources=("round_stores",)),
+    Node("sensitivity", "pipeline.stages.sensitivity:run",
+         inputs=("metamodels",), outputs=("sobol.csv",),  # the final (refined) metamodels
+         params=("sensitivity",), code=("stages/sensitivity.py",)),
     Node("verify", "pipeline.stages.verify:run",
          inputs=("pareto.csv", "optimum.json"), outputs=("verification.csv", "verification_conditions.csv"),
          params=("verify",), code=("stages/verify.py",)),
-    Node("trajectories", "pipeline.stages.trajectories:run",
-         inputs=(), outputs=("trajectories.parquet", "static_curves.parquet", "trajectories.json"),
-         params=("model", "study", "trajectories"),  # Fig. 12 runs at the study amplitude
+    Node("trajectories", "pipeline.stages.trajectories:run",  # the baseline's runs, the chosen optimum's basins
+         inputs=("optimum.json",),
+         outputs=("trajectories.parquet", "static_curves.parquet", "trajectories.json", "basins.parquet"),
+         params=("model", "study", "trajectories"),  # Fig. 12 and the basins run at the study amplitude
          code=("stages/trajectories.py", "paper.py", "jsonable.py", _MODEL_CODE), section="trajectories"),
+    Node("audit", "pipeline.stages.audit:run",  # NSGA-II on the full model: thousands of designs, on demand
+         inputs=(), outputs=("audit_front.csv", "audit.json"),
+         params=("model", "study", "design_space", "audit.pop_size", "audit.n_gen", "audit.seed",
+                 "audit.reference_factor", "audit.reference_point"),  # n_jobs, batch_size: same results
+         code=("stages/audit.py", "stages/optimize.py", "stages/simulate.py", "jsonable.py", _MODEL_CODE),
+         resources=("store",), on_demand=True),
     Node("report", "pipeline.stages.report:run",
          inputs=("samples.parquet", "simulations.parquet", "responses.parquet", "validation.csv",
-                 "predictions.csv", "sobol.csv", "pareto.csv", "optimum.json", "verification.csv",
+                 "predictions.csv", "sobol.csv", "pareto.csv", "optimum.json", "refine_history.csv", "verification.csv",
                  "verification_conditions.csv", "trajectories.parquet", "static_curves.parquet",
-                 "trajectories.json"),
+                 "trajectories.json", "basins.parquet"),
          outputs=("report",), params=("report",),
-         code=("stages/report*.py", "paper.py", "templates/*"),
-         resources=("manifest",)),
+         code=("stages/report*.py", "stages/audit.py", "paper.py", "templates/*"),  # audit.py: the comparison
+         resources=("manifest",), optional=("infill.parquet", "audit_front.csv", "audit.json")),
 )
 
 #: The file that stands for a folder artifact in the Makefile (make cannot date a folder).
-FOLDER_FILES = {"metamodels": "metamodels/selection.json", "report": "report/report.html"}
+FOLDER_FILES = {"metamodels_initial": "metamodels_initial/selection.json", "metamodels": "metamodels/selection.json",
+                "report": "report/report.html"}
 
 
 def stage_names() -> tuple[str, ...]:
-    """Stage names in run order."""
+    """Stage names in run order (every stage, the on-demand ones included)."""
     return tuple(n.name for n in GRAPH)
+
+
+def default_stages() -> tuple[str, ...]:
+    """The stages ``isu run`` and ``make all`` run, in order: every stage but the on-demand ones."""
+    return tuple(n.name for n in GRAPH if not n.on_demand)
 
 
 def node(name: str) -> Node:

@@ -8,7 +8,7 @@ import importlib
 import time
 
 from . import graph
-from .artifacts import BatchStore, RunFolder
+from .artifacts import BatchStore, RoundStores, RunFolder
 from .config import STAGES, Config, ModelContext
 from .stages import StageError
 
@@ -18,11 +18,14 @@ OUTPUTS = {n.name: n.outputs for n in graph.GRAPH}
 
 def _resource(kind: str, node: graph.Node, cfg: Config, folder: RunFolder):
     """The extra keyword argument ``kind`` of a stage function (:attr:`pipeline.graph.Node.resources`)."""
-    if kind == "store":  # the simulate stage's checkpoints, per lineage and batch size
-        return BatchStore(folder, cfg.lineage_hash(node.name), getattr(cfg, node.section_name).batch_size)
+    if kind == "store":  # the stage's checkpoints (<stage>_batches/), per lineage and batch size
+        return BatchStore(folder, cfg.lineage_hash(node.name), getattr(cfg, node.section_name).batch_size,
+                          root=f"{node.name}_batches", stage=node.name)
+    if kind == "round_stores":  # the refine stage's checkpoints, a BatchStore per round
+        return RoundStores(folder, cfg.lineage_hash(node.name))
     if kind == "manifest":
         return folder.manifest()
-    raise ValueError(f"stage {node.name}: unknown resource {kind!r} (known: store, manifest)")
+    raise ValueError(f"stage {node.name}: unknown resource {kind!r} (known: store, round_stores, manifest)")
 
 
 def stage_function(node: graph.Node):
@@ -36,8 +39,10 @@ def stage_function(node: graph.Node):
 
 
 def call_stage(node: graph.Node, cfg: Config, folder: RunFolder, ctx: ModelContext) -> dict:
-    """Read the inputs of ``node``, run its function, check it returned exactly its outputs."""
+    """Read the inputs of ``node`` (its optional ones when they are current), run its function, check it
+    returned exactly its outputs."""
     inputs = {name: folder.read(name) for name in node.inputs}
+    inputs.update({name: folder.read(name) for name in node.optional if folder.is_current(name)})
     resources = {kind: _resource(kind, node, cfg, folder) for kind in node.resources}
     out = stage_function(node)(inputs, getattr(cfg, node.section_name), ctx, **resources)
     missing = [name for name in node.outputs if name not in out]
@@ -76,12 +81,19 @@ def run_stage(stage: str, cfg: Config, log=print, skip_current=False):
 
 
 def up_to_date(stage: str, folder: RunFolder) -> bool:
+    """True when every output of ``stage`` is current and no current optional input was written after them
+    (the manifest's ``written`` times; ``make``'s ``touch`` does not change them)."""
     outs = OUTPUTS[stage]
-    return bool(outs) and all(folder.is_current(o) for o in outs)
+    if not (outs and all(folder.is_current(o) for o in outs)):
+        return False
+    written = {name: entry.get("written", "") for name, entry in folder.manifest()["artifacts"].items()}
+    made = min(written[o] for o in outs)
+    return not any(folder.is_current(name) and written[name] > made for name in graph.node(stage).optional)
 
 
 def run_all(cfg: Config, force=False, log=print):
-    """Every stage in graph order; stages whose outputs match the config are skipped unless ``force``."""
+    """Every stage in graph order but the on-demand ones (:data:`~pipeline.config.STAGES`); stages whose
+    outputs match the config are skipped unless ``force``."""
     for stage in STAGES:
         folder = run_stage(stage, cfg, log=log, skip_current=not force)
     return folder

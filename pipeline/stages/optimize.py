@@ -500,7 +500,54 @@ def optimize(models, section, ctx):
     return pareto, optimum
 
 
+#: NSGA-II, the selection and the polish on any metamodels, as one function (the refine stage reruns it).
+optimize_models = optimize
+
+
+def spread_indices(F, k, keep=()):
+    """Up to ``k`` rows of a front spread evenly along it in normalised f1.
+
+    Parameters
+    ----------
+    F : ndarray, shape (m, n_obj)
+        The front's objectives (any order).
+    k : int
+        How many rows to pick; ``k >= m`` (or ``k <= 0``: all) gives every row.
+    keep : sequence of int
+        Rows that are always picked (the chosen point); they count towards ``k``.
+
+    Returns
+    -------
+    ndarray of int
+        Distinct row indices, ascending. The rest of ``k`` are the rows
+        nearest to evenly spaced targets in f1 normalised to [0, 1] over the
+        front, the two extremes included, each row picked once.
+    """
+    F = np.atleast_2d(np.asarray(F, float))
+    m = len(F)
+    if k <= 0 or k >= m:
+        return np.arange(m)
+    picked = list(dict.fromkeys(int(i) for i in keep))[:k]
+    f1 = F[:, 0]
+    span = np.ptp(f1)
+    u = (f1 - f1.min()) / span if span > 0 else np.zeros(m)
+    free = np.setdiff1d(np.arange(m), picked)
+    for t in np.linspace(0.0, 1.0, k - len(picked)):
+        j = free[np.argmin(np.abs(u[free] - t))]
+        picked.append(int(j))
+        free = free[free != j]
+    return np.sort(np.asarray(picked, dtype=int))
+
+
+def front_rows(pareto, front_points):
+    """Positions of the ``pareto`` rows the verify stage simulates: ``front_points`` spread along the front
+    (:func:`spread_indices` on the predicted objectives; "all" or 0: every row)."""
+    k = 0 if front_points == "all" else int(front_points)
+    return spread_indices(pareto[[f"{name}_pred" for name in OBJECTIVE_RESPONSES]].to_numpy(float), k)
+
+
 def run(inputs, section, ctx):
-    """Stage adapter (:mod:`pipeline.graph`): ``metamodels`` -> ``pareto.csv``, ``optimum.json``."""
-    pareto, optimum = optimize(inputs["metamodels"], section, ctx)
-    return {"pareto.csv": pareto, "optimum.json": optimum}
+    """Stage adapter (:mod:`pipeline.graph`): ``metamodels_initial`` -> ``pareto_initial.csv``,
+    ``optimum_initial.json`` (the refine stage writes the final ``pareto.csv``, ``optimum.json``)."""
+    pareto, optimum = optimize(inputs["metamodels_initial"], section, ctx)
+    return {"pareto_initial.csv": pareto, "optimum_initial.json": optimum}

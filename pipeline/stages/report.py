@@ -23,6 +23,7 @@ from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 
 from .. import paper
+from . import report_audit as ra
 from . import report_figures as sf
 from . import report_model_figures as mf
 from . import report_tables as rt
@@ -42,7 +43,8 @@ FIGURE_CAPTIONS = {
                             "degC (paper: peak {p.PEAK_SIDE_FORCE.wording}).",
     "fig12_acceleration.png": "Paper Fig. 12. Body acceleration of the baseline over the steady-state window and "
                               "its RMS, {study} (paper: RMS {rms}, peak {p.PEAK_ACCELERATION.wording} m/s^2).",
-    "fig13_sobol.png": "Paper Fig. 13. Sobol sensitivity of the two objectives on the selected metamodels: shares "
+    "fig13_sobol.png": "Paper Fig. 13. Sobol sensitivity of the two objectives, computed on the final (refined) "
+                       "metamodels: shares "
                        "next to the paper's (top), first-order and total indices with their bootstrap confidence "
                        "intervals (bottom).",
     "fig14_metamodel.png": "Paper Fig. 14. Predicted against actual objective values of the selected metamodels "
@@ -51,8 +53,16 @@ FIGURE_CAPTIONS = {
                              "change in percent (right axis), next to the paper's {changes}.",
     "pareto_front.png": "The Pareto front predicted by the metamodels and its verification on the full model, "
                         "with the baseline, the chosen optimum and the paper's optimum (both on our model).",
+    "basins.png": "The chosen optimum's basins of attraction (MODEL.md section 6.1): which steady state each start "
+                  "of a grid finer than the study's reaches, in the plane of the initial wheel travel and body "
+                  "velocity at phase 0 of the road; the legend gives each orbit's RMS, stop penetration, orbit "
+                  "length (k periods; non-periodic: none found) and share of the starts.",
     "pareto_designs.png": "The design variables and the derived crank length L2 along the Pareto front, against "
                           "the predicted f1; dotted lines are the bounds of the design space, red ones the L2 limits.",
+    "audit_fronts.png": "The surrogate pipeline's verified front (the non-dominated feasible designs among every "
+                        "design it ran on the full model) and the front of NSGA-II run directly on the full model "
+                        "(the audit), both on full-model values; the shaded areas up to the reference point are "
+                        "their hypervolumes.",
 }
 MODEL_FIGURES = ("fig07_gas_pressure.png", "fig08_wheel_force.png", "fig10_damping_force.png",
                  "fig11_side_force.png", "fig12_acceleration.png")
@@ -72,6 +82,7 @@ def draw_figures(inputs, runs, ctx):
         "fig14_metamodel.png": sf.fig14_metamodel(inputs["validation.csv"], inputs["predictions.csv"]),
         "fig15_improvement.png": sf.fig15_improvement(verification),
         "pareto_front.png": sf.pareto_front(inputs["pareto.csv"], verification, optimum),
+        "basins.png": mf.basins_figure(inputs["basins.parquet"], params),
         "pareto_designs.png": sf.pareto_designs(inputs["pareto.csv"], optimum, ctx.lower, ctx.upper,
                                                 (ctx.study.L2_min, ctx.study.L2_max)),
     }
@@ -113,7 +124,8 @@ def run_tables(inputs, manifest, ctx, comparison):
         "conditions": table_view(rt.conditions_table(inputs["simulations.parquet"]), "Simulations per condition"),
         "validation": table_view(vt, "Validation of the metamodel candidates (test: held-out designs; cv: "
                                      "cross-validation)", {"r2": sig(5), "fit_time_s": sig(3)}),
-        "sobol": table_view(st, f"Sobol indices on the selected metamodels ({ctx.config.sensitivity.confidence:.0%} "
+        "sobol": table_view(st, "Sobol indices computed on the final (refined) metamodels "
+                                f"({ctx.config.sensitivity.confidence:.0%} "
                                 "bootstrap confidence intervals)", {c: sig(3) for c in st.columns[2:9]}),
         "optimum": table_view(t1, "Design variables: baseline, our optimum, the paper's optimum",
                               {"change [%]": pct, "paper's change [%]": pct}),
@@ -121,6 +133,10 @@ def run_tables(inputs, manifest, ctx, comparison):
                                    {"relative error [%]": lambda v: pct(v, 2), "metamodel predicted": six,
                                     "verification (full model)": six, "paper predicted": six,
                                     "paper verified": six}),
+        "readings": table_view(rt.readings_table(ver), "Both readings on our full model, from one run of every "
+                                                       "start: from rest (the paper's) and the worst steady state",
+                               {c: six for c in ("f1 from rest [m/s^2]", "f1 worst [m/s^2]", "f2 from rest [N]",
+                                                 "f2 worst [N]")}),
         "roles": table_view(rt.roles_table(ver), "The optimum, the baseline and the paper's optimum on our full "
                                                  "model (change: vs the baseline, negative is better)",
                             {"f1 change [%]": pct, "f2 change [%]": pct}),
@@ -148,7 +164,10 @@ def document(inputs, manifest, ctx, runs, tables, images):
         "digest": manifest.get("config_digest", cfg.digest()),
         "config_yaml": yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False, default_flow_style=None),
         "conditions": rt.conditions_note(ctx.study.conditions),
-        "n_samples": len(inputs["samples.parquet"]), "n_simulations": len(sims),
+        "n_samples": len(inputs["samples.parquet"]),
+        "n_simulations": len(sims[["sample_id", "condition_id"]].drop_duplicates()),  # a row per orbit
+        "reading": cfg.study.orbit, "n_starts": len(cfg.model.ride.start_travel) * len(cfg.model.ride.start_velocity),
+        "hidden": rt.hidden_orbits(inputs["verification_conditions.csv"], "optimum", ctx.params),
         "n_failed": int((responses["status"] != "ok").sum()),
         "n_failed_simulations": int((sims["status"] != "ok").sum()),
         "n_feasible": int(responses["feasible"].astype(bool).sum()),
@@ -191,10 +210,12 @@ def run(inputs, section, ctx, manifest):
     inputs : dict
         The run's artifacts by file name: DataFrames ``samples.parquet``,
         ``simulations.parquet``, ``responses.parquet``, ``validation.csv``,
-        ``predictions.csv``, ``sobol.csv``, ``pareto.csv``,
+        ``predictions.csv``, ``sobol.csv``, ``pareto.csv``, ``refine_history.csv``,
         ``verification.csv``, ``verification_conditions.csv``,
-        ``trajectories.parquet``, ``static_curves.parquet``, and the dicts
-        ``optimum.json`` and ``trajectories.json``.
+        ``trajectories.parquet``, ``static_curves.parquet``, ``basins.parquet``, and the dicts
+        ``optimum.json`` and ``trajectories.json``; when current, the optional
+        ``infill.parquet``, ``audit_front.csv`` and ``audit.json`` (then the
+        report compares the verified front with the audit's).
     section : ReportSection
         ``figure_dpi``.
     ctx : ModelContext
@@ -211,5 +232,16 @@ def run(inputs, section, ctx, manifest):
     images = {name: figure_png(fig, section.figure_dpi) for name, fig in draw_figures(inputs, runs, ctx).items()}
     comparison = comparison_table(inputs, runs, ctx)
     views, frames = run_tables(inputs, manifest, ctx, comparison)
-    documents = render(document(inputs, manifest, ctx, runs, views, images))
+    views["refine"] = table_view(rt.refine_table(inputs["refine_history.csv"]), "Refinement rounds (errors at the "
+                                 "chosen point: its prediction made before it was simulated vs the full model)",
+                                 {"f1 error [%]": lambda v: pct(v, 2), "f2 error [%]": lambda v: pct(v, 2),
+                                  "its change [%]": lambda v: pct(v, 2), "time [s]": seconds})
+    audit = ra.comparison(inputs, manifest)  # None without a current audit (`make audit`)
+    if audit is not None:
+        images["audit_fronts.png"] = figure_png(ra.fronts_figure(audit), section.figure_dpi)
+        views["audit"] = ra.table(audit)
+        frames["audit_comparison.csv"] = audit["table"]
+    context = document(inputs, manifest, ctx, runs, views, images)
+    context["audit"] = audit
+    documents = render(context)
     return {"report": {**images, **documents, **frames}}

@@ -197,3 +197,78 @@ def fig12_acceleration(runs):
     fig.suptitle(f"Fig. 12: body acceleration and its RMS, baseline, sinusoid {runs['study_amplitude']:g} m, "
                  f"{runs['study_frequency']:g} Hz")
     return fig
+
+
+# ---------------------------------------------------------------------------
+# Every steady state (MODEL.md section 6.1): the chosen optimum's basins.
+
+ORBIT_COLORS = ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:olive", "tab:cyan")
+FAILED_COLOR = "0.55"
+
+
+def _orbit_label(o, params):
+    """'orbit 1: RMS 7.73 m/s^2, 11 mm into the rebound stop, k = 1, 38 of 63 starts'."""
+    kind = f"k = {int(o['orbit_periods'])}" if o["orbit_periods"] else "non-periodic"
+    stops = [name for name, hit in (("jounce", o["travel_max"] > params.L_JA),
+                                    ("rebound", o["travel_min"] < params.L_RE)) if hit]
+    where = (f"{o['stop_penetration'] * 1e3:.0f} mm into the {' and '.join(stops)} stop{'s' if len(stops) > 1 else ''}"
+             if o["stop_penetration"] > 0 and stops else "inside its travel")
+    return (f"orbit {int(o['orbit']) + 1}: RMS {o['rms_acceleration']:.3g} m/s$^2$, {where}, {kind}, "
+            f"{int(o['starts'])} of {int(o['n_starts'])} starts")
+
+
+def basins_figure(basins, params):
+    """Which start reaches which steady state: the chosen optimum's basins in the plane of the starts.
+
+    Parameters
+    ----------
+    basins : DataFrame
+        ``basins.parquet`` of the trajectories stage: one row per start, ``w0`` [m], ``v0`` [m/s],
+        ``orbit`` (index of the orbit it reached, largest RMS first; -1 failed), ``reason``, the orbit's
+        ``rms_acceleration``, ``stop_penetration``, ``travel_min``, ``travel_max``, ``orbit_periods``, and
+        the condition (``temperature_C``, ``frequency_Hz``, ``amplitude_m``).
+    params : ISUParameters
+        For the stops' names (``L_RE``, ``L_JA``).
+
+    The starts are drawn as the cells of their grid (equal cells, the axes labelled with the starts'
+    values: the grid is finer on the rebound side, whose stop is nearer).
+    """
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    fig = Figure(figsize=(8.5, 5.6), layout="constrained")
+    ax = fig.subplots()
+    n = len(basins)
+    w0, v0 = np.sort(basins["w0"].unique()), np.sort(basins["v0"].unique())
+    orbits = sorted(int(k) for k in basins.loc[basins["orbit"] >= 0, "orbit"].unique())
+    colors = [ORBIT_COLORS[k % len(ORBIT_COLORS)] for k in orbits]
+    slot = {k: i + 1 for i, k in enumerate(orbits)}  # 0: failed
+    grid = np.zeros((len(v0), len(w0)))
+    for w, v, k in zip(basins["w0"], basins["v0"], basins["orbit"]):
+        grid[np.searchsorted(v0, v), np.searchsorted(w0, w)] = slot.get(int(k), 0)
+    ax.imshow(grid, origin="lower", cmap=ListedColormap([FAILED_COLOR, *colors]), vmin=-0.5,
+              vmax=len(orbits) + 0.5, aspect="auto")
+    handles = []
+    for k, color in zip(orbits, colors):
+        rows = basins[basins["orbit"] == k]
+        handles.append(Patch(color=color, label=_orbit_label({**rows.iloc[0].to_dict(), "starts": len(rows),
+                                                              "n_starts": n}, params)))
+    for reason, rows in basins[basins["orbit"] < 0].groupby("reason"):
+        handles.append(Patch(color=FAILED_COLOR, label=f"failed ({reason}): {len(rows)} of {n} starts"))
+    rest = np.flatnonzero((w0 == 0.0))
+    if len(rest) and (v0 == 0.0).any():
+        handles.append(ax.plot(rest, np.flatnonzero(v0 == 0.0), marker="o", ms=9, mfc="white", mec="black",
+                               ls="none", label="the start from rest")[0])
+    ax.set_xticks(np.arange(len(w0) - 1) + 0.5, minor=True)
+    ax.set_yticks(np.arange(len(v0) - 1) + 0.5, minor=True)
+    ax.grid(which="minor", color="white", lw=1.5)
+    ax.tick_params(which="minor", length=0)
+    ax.set_xticks(np.arange(len(w0)), [f"{w:.3f}" for w in w0])
+    ax.set_yticks(np.arange(len(v0)), [f"{v:.2f}" for v in v0])
+    ax.set_xlabel("initial wheel travel $w_0$ [m] (jounce +; the body starts at $x_s = -w_0$)")
+    ax.set_ylabel("initial body velocity $\\dot{x}_s(0)$ [m/s]")
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8.5)
+    c = basins.iloc[0]
+    ax.set_title(f"Basins of the chosen optimum at {c['temperature_C']:g} °C, {c['frequency_Hz']:g} Hz, "
+                 f"A = {c['amplitude_m']:g} m: which start reaches which steady state", fontsize=10)
+    return fig

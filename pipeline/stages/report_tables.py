@@ -67,15 +67,19 @@ def failures_by_cause(simulations):
 
 
 def conditions_table(simulations):
-    """Simulations, failures, stop contacts and RMS per condition."""
-    cond = (simulations.assign(failed=simulations["status"] != "ok",
-                               stop=simulations["stop_penetration"].fillna(0.0) > 0)
+    """Simulations (design x condition), failures, designs with several steady states, stop contacts of the
+    worst orbit and its RMS per condition (``simulations.parquet`` has a row per orbit, ``orbit_id`` 0 the
+    worst, -1 a failed condition)."""
+    worst = simulations[simulations["orbit_id"] <= 0]
+    several = simulations[simulations["orbit_id"] == 1].groupby(["temperature_C", "frequency_Hz", "amplitude_m"])
+    cond = (worst.assign(failed=worst["status"] != "ok", stop=worst["stop_penetration"].fillna(0.0) > 0)
             .groupby(["temperature_C", "frequency_Hz", "amplitude_m"])
             .agg(simulations=("failed", "size"), failed=("failed", "sum"), on_a_stop=("stop", "sum"),
-                 rms_median=("rms_acceleration", "median"), rms_max=("rms_acceleration", "max"))
-            .reset_index())
-    cond.columns = ["T [degC]", "f [Hz]", "A [m]", "simulations", "failed", "riding a stop",
-                    "median RMS [m/s^2]", "max RMS [m/s^2]"]
+                 rms_median=("rms_acceleration", "median"), rms_max=("rms_acceleration", "max")))
+    cond.insert(2, "several", several.size().reindex(cond.index, fill_value=0).astype(np.int64))
+    cond = cond.reset_index()
+    cond.columns = ["T [degC]", "f [Hz]", "A [m]", "simulations", "failed", "several orbits",
+                    "worst orbit rides a stop", "median worst RMS [m/s^2]", "max RMS [m/s^2]"]
     return cond
 
 
@@ -149,11 +153,88 @@ def conditions_note(conditions):
 
 
 def stop_contacts(conditions, name, params):
-    """Conditions in which a verified design rides a stop, as text (empty when none)."""
-    c = conditions[(conditions["role"] == name) & (conditions["stop_penetration"].fillna(0.0) > 0)]
+    """Conditions in which a verified design, started from rest, rides a stop, as text (empty when none)."""
+    c = conditions[(conditions["role"] == name) & conditions["from_rest"].astype(bool)
+                   & (conditions["stop_penetration"].fillna(0.0) > 0)]
     parts = []
     for _, r in c.iterrows():
         stop = "jounce" if r["travel_max"] > params.L_JA else "rebound"
         parts.append(f"{r['temperature_C']:g} degC/{r['frequency_Hz']:g} Hz ({stop}, "
                      f"{r['stop_penetration'] * 1e3:.0f} mm)")
     return ", ".join(parts)
+
+
+def readings_table(verification):
+    """Both readings of the objectives (MODEL.md section 7) for the baseline, the paper's optimum and ours.
+
+    Parameters
+    ----------
+    verification : DataFrame
+        ``verification.csv``: per design ``f1_from_rest``, ``f2_from_rest`` (the orbit the start from
+        rest reaches, the paper's reading), ``f1_worst``, ``f2_worst`` (every steady state found) and
+        ``worst_differs``.
+    """
+    rows = []
+    for name in ("baseline", "paper_optimum", "optimum"):
+        r = role(verification, name)
+        if r is None:
+            continue
+        rows.append({"design": name.replace("_", " "), "f1 from rest [m/s^2]": r["f1_from_rest"],
+                     "f1 worst [m/s^2]": r["f1_worst"], "f2 from rest [N]": r["f2_from_rest"],
+                     "f2 worst [N]": r["f2_worst"], "worst differs from rest": bool(r["worst_differs"])})
+    return pd.DataFrame(rows)
+
+
+def hidden_orbits(conditions, name, params):
+    """One sentence per condition where the worst steady state of a verified design is not the one
+    the start from rest reaches (empty list when there is none).
+
+    Parameters
+    ----------
+    conditions : DataFrame
+        ``verification_conditions.csv``: one row per design, condition and orbit (``orbit_id`` 0 = the
+        largest RMS), with ``basin_share`` and ``from_rest``.
+    name : str
+        The role ("optimum", "baseline", "paper_optimum").
+    params : ISUParameters
+        For the stops' names.
+    """
+    out = []
+    c = conditions[conditions["role"] == name]
+    for (T, f), rows in c.groupby(["temperature_C", "frequency_Hz"], sort=False):
+        ok = rows[rows["status"] == "ok"].sort_values("orbit_id")
+        rest = ok[ok["from_rest"].astype(bool)]
+        if not len(ok) or (len(rest) and int(rest["orbit_id"].iloc[0]) == 0):
+            continue
+        worst = ok.iloc[0]
+        start = (f"the start from rest reaches an orbit of RMS {rest['rms_acceleration'].iloc[0]:.3g} m/s^2"
+                 if len(rest) else "the start from rest fails")
+        out.append(f"At {T:g} degC, {f:g} Hz {start}, but {worst['basin_share']:.0%} of the starts reach "
+                   f"{_orbit_words(worst, params)} of RMS {worst['rms_acceleration']:.3g} m/s^2.")
+    return out
+
+
+def _orbit_words(orbit, params):
+    """'a non-periodic motion' / 'an orbit riding the rebound stop by 11 mm' / 'an orbit'."""
+    what = "an orbit" if orbit["orbit_periods"] else "a non-periodic motion"
+    if not orbit["stop_penetration"] > 0:
+        return what
+    stops = [s for s, hit in (("jounce", orbit["travel_max"] > params.L_JA),
+                              ("rebound", orbit["travel_min"] < params.L_RE)) if hit]
+    return f"{what} riding the {' and '.join(stops)} stop by {orbit['stop_penetration'] * 1e3:.0f} mm"
+
+
+def refine_table(history):
+    """The refine stage's rounds: designs added, errors at the chosen point, hypervolume, time."""
+    cols = {"round": "round", "designs_added": "designs added", "boundary_designs": "of them near the regime boundary",
+            "designs_simulated": "designs simulated so far"}
+    out = history[list(cols)].rename(columns=cols)
+    for o in OBJECTIVES:
+        out[f"{o.name} predicted"] = history[f"{o.name}_pred"]
+        out[f"{o.name} full model"] = history[f"{o.name}_full"]
+        out[f"{o.name} error [%]"] = 100.0 * history[f"rel_error_{o.name}"]
+    out["hypervolume"] = history["hypervolume"]
+    out["its change [%]"] = 100.0 * history["hv_rel_change"]
+    out["status"] = history["status"]
+    out["time [s]"] = history["time_s"]
+    return out

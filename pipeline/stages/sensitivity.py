@@ -1,5 +1,9 @@
 """Stage 4: Sobol' sensitivity of the responses on the selected metamodels (paper Section 4.4, Fig. 13).
 
+The metamodels are the final ones, after the refine stage's infill
+(``metamodels``, not ``metamodels_initial``): the indices describe the
+metamodels the final front and optimum were predicted with.
+
 The inputs are independent and uniform over the design bounds: L1, L3, Dz, Dd
 continuous (``scipy.stats.uniform``), n discrete uniform over its integer
 levels (``scipy.stats.randint``), so the metamodels are only asked about
@@ -142,5 +146,5 @@ def sensitivity(models: dict, section, ctx) -> pd.DataFrame:
 
 
 def run(inputs, section, ctx):
-    """Stage adapter (:mod:`pipeline.graph`): ``metamodels`` -> ``sobol.csv``."""
+    """Stage adapter (:mod:`pipeline.graph`): ``metamodels`` (the final, refined ones) -> ``sobol.csv``."""
     return {"sobol.csv": sensitivity(inputs["metamodels"], section, ctx)}

@@ -17,41 +17,91 @@ from ..model.ride import RESULT_FIELDS
 from ..model.study import evaluate_designs
 from . import StageError
 
-SIM_COLUMNS = ["sample_id", "condition_id", "temperature_C", "frequency_Hz", "amplitude_m", "status", "status_code",
-               "reason", "message", *RESULT_FIELDS, "orbit_periods", "settle_time", "method"]
+#: Columns of ``simulations.parquet``: one row per design x condition x distinct steady state (orbit).
+SIM_COLUMNS = ["sample_id", "condition_id", "temperature_C", "frequency_Hz", "amplitude_m", "orbit_id",
+               *RESULT_FIELDS, "orbit_periods", "basin_share", "from_rest", "settle_time", "status", "status_code",
+               "reason", "message"]
+#: Per-condition columns of ``responses.parquet`` (prefix + the condition's label, e.g. ``rms_T20_f1``).
+CONDITION_PREFIXES = ("rms_", "side_", "stop_", "n_orbits_")
+
+
+def _orbit_rows(result, sample_ids):
+    """The ``simulations.parquet`` rows of the orbits (:data:`SIM_COLUMNS`), worst first per condition."""
+    o, conds = result.orbits, result.conditions
+    j = o.condition.astype(np.int64)
+    first = np.r_[True, (np.diff(o.design) != 0) | (np.diff(o.condition) != 0)] if len(o) else np.zeros(0, bool)
+    group_start = np.maximum.accumulate(np.where(first, np.arange(len(o)), 0))
+    return pd.DataFrame({
+        "sample_id": np.asarray(sample_ids, dtype=np.int64)[o.design],
+        "condition_id": j,
+        "temperature_C": np.array([c.temperature_C for c in conds], dtype=float)[j],
+        "frequency_Hz": np.array([c.frequency_Hz for c in conds], dtype=float)[j],
+        "amplitude_m": np.array([c.amplitude_m for c in conds], dtype=float)[j],
+        "orbit_id": (np.arange(len(o)) - group_start).astype(np.int64),  # rank by RMS, 0 = the worst
+        **{name: getattr(o, name).astype(float) for name in RESULT_FIELDS},
+        "orbit_periods": o.orbit_periods.astype(np.int64),
+        "basin_share": o.basin_share.astype(float),
+        "from_rest": o.from_rest.astype(bool),
+        "settle_time": o.settle_time.astype(float),
+        "status": "ok", "status_code": np.zeros(len(o), dtype=np.int64), "reason": "", "message": "",
+    }, columns=SIM_COLUMNS)
+
+
+def _failed_rows(result, sample_ids):
+    """One ``simulations.parquet`` row per condition whose every start failed (orbit_id -1, no figures)."""
+    n, nc = len(result.designs), len(result.conditions)
+    r = result.rides
+    k = np.flatnonzero(r.status != "ok")
+    i, j = k // nc, k % nc
+    return pd.DataFrame({
+        "sample_id": np.asarray(sample_ids, dtype=np.int64)[i], "condition_id": j.astype(np.int64),
+        "temperature_C": np.array([c.temperature_C for c in result.conditions], dtype=float)[j],
+        "frequency_Hz": np.array([c.frequency_Hz for c in result.conditions], dtype=float)[j],
+        "amplitude_m": np.array([c.amplitude_m for c in result.conditions], dtype=float)[j],
+        "orbit_id": np.full(len(k), -1, dtype=np.int64),
+        **{name: np.full(len(k), np.nan) for name in RESULT_FIELDS},
+        "orbit_periods": np.zeros(len(k), dtype=np.int64), "basin_share": np.full(len(k), np.nan),
+        "from_rest": np.zeros(len(k), dtype=bool), "settle_time": np.full(len(k), np.nan),
+        "status": r.status[k].astype(str), "status_code": r.status_code[k].astype(np.int64),
+        "reason": r.reason[k].astype(str), "message": r.message[k].astype(str),
+    }, columns=SIM_COLUMNS)
+
+
+def worst_stop(result):
+    """Whether each design x condition's worst orbit rides a travel stop: bool array (n, n_cond)."""
+    n, nc = len(result.designs), len(result.conditions)
+    o = result.orbits
+    out = np.zeros(n * nc, dtype=bool)
+    key = o.design * nc + o.condition
+    _, first = np.unique(key, return_index=True)  # the worst orbit is its condition's first entry
+    out[key[first]] = o.stop_penetration[first] > 0
+    return out.reshape(n, nc)
 
 
 def study_frames(result, ctx, sample_ids):
-    """Per-simulation and per-design tables of a :class:`StudyResult`.
+    """Per-orbit and per-design tables of a :class:`StudyResult`.
 
     Returns
     -------
     sims : DataFrame
-        One row per design x condition (:data:`SIM_COLUMNS`); ``status_code``
-        (int64) and ``reason`` (its name, "" when ok) say why a run failed.
+        One row per design x condition x distinct steady state (:data:`SIM_COLUMNS`): ``orbit_id`` its rank
+        by RMS in the condition (0 the worst), the orbit's figures, ``orbit_periods`` (0: the non-periodic
+        entry), ``basin_share`` (share of the condition's starts reaching it), ``from_rest`` (the start from
+        rest reached it), ``settle_time``. A condition whose every start failed is one row with ``status``
+        "failed", ``orbit_id`` -1, its ``status_code`` (int64), ``reason`` (its name) and ``message``, and
+        no figures. Sorted by sample_id, condition_id, orbit_id.
     responses : DataFrame
-        One row per design: design, L2, status, reason (the first failed
-        condition's, "" when ok), message, f1, f2, max_rms, the
-        per-condition RMS (``rms_T20_f1`` ...), feasible, stop_contact (rides a
-        travel stop in some condition), n_failed.
+        One row per design: design, L2, status, reason (the first failed condition's, "" when ok), message,
+        f1, f2, max_rms (of the study's reading), per condition (labels as ``rms_T20_f1``) the RMS
+        ``rms_*`` (the worst orbit's; from rest with ``orbit: from_rest``), the peak side force ``side_*`` [N]
+        (over every orbit), ``stop_*`` (the worst orbit rides a travel stop) and ``n_orbits_*``; feasible,
+        stop_contact (some orbit rides a stop in some condition), worst_differs (in some condition the worst
+        orbit's RMS differs from the start from rest's), n_failed (failed conditions), n_failed_starts.
     """
     n, nc = len(result.designs), len(result.conditions)
     r = result.rides
-    sims = pd.DataFrame({
-        "sample_id": np.repeat(np.asarray(sample_ids, dtype=np.int64), nc),
-        "condition_id": np.tile(np.arange(nc, dtype=np.int64), n),
-        "temperature_C": np.tile([c.temperature_C for c in result.conditions], n),
-        "frequency_Hz": np.tile([c.frequency_Hz for c in result.conditions], n),
-        "amplitude_m": np.tile([c.amplitude_m for c in result.conditions], n),
-        "status": r.status.astype(str),
-        "status_code": r.status_code.astype(np.int64),
-        "reason": r.reason.astype(str),
-        "message": r.message.astype(str),
-        **{name: getattr(r, name) for name in RESULT_FIELDS},
-        "orbit_periods": r.orbit_periods.astype(np.int64),
-        "settle_time": r.settle_time,
-        "method": r.method.astype(str),
-    })
+    sims = pd.concat([_orbit_rows(result, sample_ids), _failed_rows(result, sample_ids)], ignore_index=True)
+    sims = sims.sort_values(["sample_id", "condition_id", "orbit_id"], kind="stable").reset_index(drop=True)
     resp = pd.DataFrame(result.designs, columns=list(DESIGN_VARIABLES))
     resp["n"] = resp["n"].round().astype(np.int64)
     resp.insert(0, "sample_id", np.asarray(sample_ids, dtype=np.int64))
@@ -62,12 +112,18 @@ def study_frames(result, ctx, sample_ids):
     resp["f1"] = result.f1
     resp["f2"] = result.f2
     resp["max_rms"] = result.max_rms
-    for j, label in enumerate(ctx.condition_labels()):
-        resp[label] = result.rms[:, j]
+    per_condition = {"rms_": result.rms, "side_": r.max_side_force.reshape(n, nc), "stop_": worst_stop(result),
+                     "n_orbits_": result.n_orbits.astype(np.int64)}
+    labels = [label.removeprefix("rms_") for label in ctx.condition_labels()]
+    for prefix in CONDITION_PREFIXES:
+        for j, label in enumerate(labels):
+            resp[prefix + label] = per_condition[prefix][:, j]
     resp["feasible"] = result.feasible.astype(bool)
     # The regime a metamodel may need: the design rides a travel stop in some condition.
     resp["stop_contact"] = (np.nan_to_num(r.stop_penetration.reshape(n, nc)) > 0).any(axis=1)
+    resp["worst_differs"] = result.worst_differs.astype(bool)
     resp["n_failed"] = (r.status.reshape(n, nc) != "ok").sum(axis=1).astype(np.int64)
+    resp["n_failed_starts"] = result.n_failed_starts.sum(axis=1).astype(np.int64)
     return sims, resp
 
 
@@ -127,7 +183,7 @@ def simulate(samples, section, ctx, store):
                 bar.update(1)
         bar.close()
     sims, resp = store.load([b for b, _ in batches])
-    sims = sims.sort_values(["sample_id", "condition_id"], kind="stable").reset_index(drop=True)
+    sims = sims.sort_values(["sample_id", "condition_id", "orbit_id"], kind="stable").reset_index(drop=True)
     resp = resp.sort_values("sample_id", kind="stable").reset_index(drop=True)
     return sims, resp
 

@@ -3,18 +3,28 @@
 The optimum found on the metamodels is simulated with the full model under
 every study condition, next to the paper's baseline design (Table A1), the
 paper's own optimum (Table 1, for comparison) and, with ``verify_front``,
-every Pareto point, all in one vectorised :func:`evaluate_designs` batch
-(identical designs are simulated once). Improvements follow the paper's
+``front_points`` Pareto points spread evenly along the front in normalised f1
+(:func:`~pipeline.stages.optimize.front_rows`, the rule the refine stage
+picks its infill with; ``all`` or 0: every point), all in one vectorised
+:func:`evaluate_designs` batch
+(identical designs are simulated once). Each design runs the whole grid of
+starts (MODEL.md section 6.1), so both readings of the objectives come from
+one simulation: the worst steady state, and the orbit the start from rest
+reaches (the paper's reading); the table's f1, f2, max_rms and feasible are
+the study's reading (``study.orbit``). Improvements follow the paper's
 convention, ``(baseline - value) / baseline * 100``: positive is better.
 """
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 
 from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, PAPER_OPTIMUM_DESIGN
-from ..model.study import OBJECTIVES, RESPONSES, evaluate_designs
+from ..model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, evaluate_designs, objectives
 from . import StageError
+from .optimize import front_rows
 from .simulate import study_frames
 
 #: Roles of the verified designs, in the order of the table.
@@ -24,9 +34,11 @@ CONDITION_ROLES = ("optimum", "baseline", "paper_optimum")
 #: Predicted responses, the objectives first (``f1_pred``, ``f2_pred``, ``max_rms_pred``).
 PRED_COLUMNS = [f"{r.name}_pred" for r in RESPONSES]
 OBJECTIVE_PRED_COLUMNS = [f"{o.name}_pred" for o in OBJECTIVES]
+#: The objectives in both readings (MODEL.md section 7), from the same simulation: ``f1_from_rest`` ...
+READING_COLUMNS = [f"{o.name}_{r}" for r in reversed(ORBIT_CHOICES) for o in OBJECTIVES]
 
 
-def _design_rows(pareto, optimum, verify_front):
+def _design_rows(pareto, optimum, verify_front, front_points="all"):
     """One row per design to verify: role, design, predictions (NaN where none)."""
     rows = []
     try:
@@ -43,13 +55,62 @@ def _design_rows(pareto, optimum, verify_front):
             raise StageError(f"pareto.csv lacks columns {missing}: rerun `make optimize`")
         cols = [*DESIGN_VARIABLES, *OBJECTIVE_PRED_COLUMNS] + [c for c in PRED_COLUMNS
                                                               if c not in OBJECTIVE_PRED_COLUMNS and c in pareto]
-        for rec in pareto[cols].to_dict("records"):
+        for rec in pareto[cols].iloc[front_rows(pareto, front_points)].to_dict("records"):
             rows.append({"role": "pareto", **rec})
     df = pd.DataFrame(rows)
     for c in PRED_COLUMNS:
         df[c] = pd.to_numeric(df[c] if c in df else np.nan, errors="coerce").astype(float)
     df["n"] = df["n"].round().astype(np.int64)
     return df
+
+
+def from_rest_reading(result, settings):
+    """The paper's reading of a worst-reading result: each condition read on the orbit the start from rest
+    reached (the start from rest is one of the grid's, run with the same cap as in a from-rest study).
+
+    Parameters
+    ----------
+    result : StudyResult
+        Of ``orbit="worst"``.
+    settings : StudySettings
+        Objectives and limits.
+
+    Returns
+    -------
+    dict of ndarray
+        ``rms`` [m/s^2], ``side`` [N] (n, n_cond), NaN where the start from rest failed; ``stop`` (the
+        orbit rides a travel stop) and ``ok`` (n, n_cond) bool; ``f1``, ``f2``, ``max_rms`` (n,), NaN where it failed in some condition; ``feasible`` (n,).
+    """
+    o, k = result.orbits, result.rest_orbit
+    ok = k >= 0
+    pick = lambda a: np.where(ok, a[np.maximum(k, 0)], np.nan) if len(a) else np.full(k.shape, np.nan)
+    rms, side, stop = pick(o.rms_acceleration), pick(o.max_side_force), pick(o.stop_penetration) > 0
+    all_ok = ok.all(axis=1)
+    f1, f2 = (np.where(all_ok, v, np.nan) for v in objectives(rms, side, settings))
+    max_rms = np.where(all_ok, rms.max(axis=1), np.nan)
+    L2 = result.L2
+    with np.errstate(invalid="ignore"):
+        feasible = all_ok & (max_rms <= settings.rms_limit) & (L2 >= settings.L2_min) & (L2 <= settings.L2_max)
+    return {"rms": rms, "side": side, "stop": stop, "ok": ok, "f1": f1, "f2": f2, "max_rms": max_rms, "feasible": feasible}
+
+
+def _readings(result, resp, ctx):
+    """``resp`` with both readings' objectives (:data:`READING_COLUMNS`) and, when the study reads from rest,
+    its f1, f2, max_rms, feasible and per-condition RMS, side force and stop flag in that reading."""
+    rest = from_rest_reading(result, ctx.study)
+    resp = resp.copy()
+    for o in OBJECTIVES:
+        resp[f"{o.name}_from_rest"], resp[f"{o.name}_worst"] = rest[o.name], getattr(result, o.name)
+    if ctx.study.orbit == "from_rest":
+        for name in ("f1", "f2", "max_rms", "feasible"):
+            resp[name] = rest[name]
+        for j, label in enumerate(ctx.condition_labels()):
+            suffix = label.removeprefix("rms_")
+            resp[label], resp["side_" + suffix], resp["stop_" + suffix] = (rest[k][:, j] for k in ("rms", "side", "stop"))
+        failed = ~rest["ok"].all(axis=1) & (resp["status"] == "ok").to_numpy()
+        resp.loc[failed, "status"] = "failed"
+        resp.loc[failed, "message"] = "the start from rest failed in some condition (see the conditions table)"
+    return resp
 
 
 def verify(pareto, optimum, section, ctx):
@@ -62,7 +123,8 @@ def verify(pareto, optimum, section, ctx):
     optimum : dict
         From the optimize stage (``design``, ``f1_pred``, ``f2_pred``, ...).
     section : VerifySection
-        ``verify_front``: also simulate every Pareto point.
+        ``verify_front``: also simulate Pareto points; ``front_points``: how
+        many, spread along the front ("all" or 0: every point).
     ctx : ModelContext
 
     Returns
@@ -71,18 +133,23 @@ def verify(pareto, optimum, section, ctx):
         One row per design: ``design_id``, ``role`` (optimum, baseline,
         paper_optimum, pareto), L1, L3, Dz, Dd [m], n, L2 [m], f1_pred,
         f2_pred, max_rms_pred (NaN for the baseline and the paper's optimum),
-        f1 [m/s^2], f2 [N], max_rms [m/s^2] (full model), rel_error_f1,
+        f1 [m/s^2], f2 [N], max_rms [m/s^2] (full model, in the study's reading:
+        ``study.orbit``), f1_from_rest, f2_from_rest (the orbit the start from
+        rest reaches), f1_worst, f2_worst (every steady state found), both from
+        the same simulation of the whole grid of starts, worst_differs (in some
+        condition the worst orbit's RMS differs from rest's), rel_error_f1,
         rel_error_f2, rel_error_max_rms ((pred - actual) / actual),
         the per-condition RMS (``rms_T20_f1`` ...), feasible (every condition
         ran, every RMS <= limit, L2 within its limits), n_failed, status,
         message, improvement_f1_percent, improvement_f2_percent (vs the
         baseline, positive = better).
     conditions : DataFrame
-        The per-condition rows (:data:`pipeline.stages.simulate.SIM_COLUMNS`,
-        with ``sample_id`` renamed ``design_id``) of the optimum, the baseline
-        and the paper's optimum, plus ``role``.
+        The rows per condition and orbit (:data:`pipeline.stages.simulate.SIM_COLUMNS`:
+        ``orbit_id`` 0 the worst, ``basin_share``, ``from_rest``; ``sample_id``
+        renamed ``design_id``) of the optimum, the baseline and the paper's
+        optimum, plus ``role``.
     """
-    rows = _design_rows(pareto, optimum, section.verify_front)
+    rows = _design_rows(pareto, optimum, section.verify_front, section.front_points)
     X = rows[list(DESIGN_VARIABLES)].to_numpy(float)
     uniq, first, inverse = np.unique(X, axis=0, return_index=True, return_inverse=True)
     # Simulate each distinct design once, in the order it first appears.
@@ -92,8 +159,10 @@ def verify(pareto, optimum, section, ctx):
     rank[order] = np.arange(len(order))
     which = rank[np.asarray(inverse).reshape(-1)]
 
-    result = evaluate_designs(Xu, ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
+    # Every steady state, so that both readings come from one simulation (the start from rest is one start).
+    result = evaluate_designs(Xu, replace(ctx.study, orbit="worst"), ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
     sims, resp = study_frames(result, ctx, np.arange(len(Xu)))
+    resp = _readings(result, resp, ctx)
 
     out = resp.iloc[which].reset_index(drop=True).drop(columns=["sample_id", *DESIGN_VARIABLES])
     table = pd.concat([rows[["role", *DESIGN_VARIABLES]].reset_index(drop=True),
@@ -108,7 +177,7 @@ def verify(pareto, optimum, section, ctx):
         for r in (o.name for o in OBJECTIVES):
             table[f"improvement_{r}_percent"] = (base[r] - table[r]) / base[r] * 100.0
     names = [r.name for r in RESPONSES]
-    lead = ["design_id", "role", *DESIGN_VARIABLES, "L2", *PRED_COLUMNS, *names,
+    lead = ["design_id", "role", *DESIGN_VARIABLES, "L2", *PRED_COLUMNS, *names, *READING_COLUMNS, "worst_differs",
             *(f"rel_error_{r}" for r in names), "feasible", "status", "message",
             *(f"improvement_{o.name}_percent" for o in OBJECTIVES)]
     table = table[lead + [c for c in table.columns if c not in lead]]

@@ -17,6 +17,7 @@ from pipeline.runner import run_stage
 
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "configs" / "smoke.yaml"
+FAST = ["fit.candidates=[quadratic,rbf]", "refine.max_rounds=1"]  # cheap metamodels, one infill round
 
 REGISTER = """
 import sys
@@ -39,25 +40,26 @@ def _manifest(path):
 
 @pytest.fixture(scope="module")
 def fitted(tmp_path_factory):
-    """A smoke run folder up to the fit stage."""
+    """A smoke run folder up to the refine stage (one round)."""
     tmp = tmp_path_factory.mktemp("locks")
-    cfg = load_config(SMOKE, overrides=[f"run.data_dir={tmp}", "fit.candidates=[quadratic,rbf]"])
-    for stage in ("sample", "simulate", "fit"):
+    cfg = load_config(SMOKE, overrides=[f"run.data_dir={tmp}", *FAST])
+    for stage in ("sample", "simulate", "fit", "optimize", "refine"):
         run_stage(stage, cfg, log=lambda s: None)
     return tmp
 
 
 def test_two_stages_at_once_both_register_their_artifacts(fitted):
-    """What `make -j2 all` does: sensitivity and optimize in two processes on one run folder."""
-    sets = ["--set", f"run.data_dir={fitted}", "--set", "fit.candidates=[quadratic,rbf]"]
-    procs = [_isu(stage, "--config", str(SMOKE), *sets) for stage in ("sensitivity", "optimize")]
+    """What `make -j2 all` does: sensitivity and verify in two processes on one run folder."""
+    sets = ["--set", f"run.data_dir={fitted}", *(a for o in FAST for a in ("--set", o))]
+    procs = [_isu(stage, "--config", str(SMOKE), *sets) for stage in ("sensitivity", "verify")]
     results = [p.communicate(timeout=300) for p in procs]
     for p, (_, err) in zip(procs, results):
         assert p.returncode == 0, err
     m = _manifest(fitted / "smoke")
     assert {"samples.parquet", "simulations.parquet", "responses.parquet", "validation.csv", "predictions.csv",
-            "metamodels", "sobol.csv", "pareto.csv", "optimum.json"} <= set(m["artifacts"])
-    assert {"sensitivity", "optimize"} <= set(m["timings"])
+            "metamodels_initial", "metamodels", "sobol.csv", "pareto.csv", "optimum.json", "verification.csv"
+            } <= set(m["artifacts"])
+    assert {"sensitivity", "verify"} <= set(m["timings"])
 
 
 def test_concurrent_manifest_updates_lose_nothing(tmp_path):
@@ -73,8 +75,8 @@ def test_concurrent_manifest_updates_lose_nothing(tmp_path):
 
 
 def test_a_second_writer_of_a_stage_waits_names_the_holder_then_skips(fitted):
-    sets = ["--set", f"run.data_dir={fitted}", "--set", "fit.candidates=[quadratic,rbf]"]
-    cfg = load_config(SMOKE, overrides=[f"run.data_dir={fitted}", "fit.candidates=[quadratic,rbf]"])
+    sets = ["--set", f"run.data_dir={fitted}", *(a for o in FAST for a in ("--set", o))]
+    cfg = load_config(SMOKE, overrides=[f"run.data_dir={fitted}", *FAST])
     run_stage("sensitivity", cfg, log=lambda s: None)
     folder = RunFolder(cfg)
     with folder.stage_lock("sensitivity"):

@@ -16,16 +16,23 @@ SMOKE_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "smoke.yaml"
 
 ARTIFACTS = {
     "samples.parquet": ["sample_id", *DESIGN_VARIABLES, "L2"],
-    "simulations.parquet": ["sample_id", "condition_id", "status", "message", "rms_acceleration", "max_side_force"],
+    "simulations.parquet": ["sample_id", "condition_id", "orbit_id", "status", "message", "rms_acceleration",
+                            "max_side_force", "basin_share", "from_rest"],
     "responses.parquet": ["sample_id", *DESIGN_VARIABLES, "L2", "status", "f1", "f2", "max_rms", "feasible",
-                          "stop_contact"],
+                          "stop_contact", "n_orbits_T20_f2", "side_T20_f2", "stop_T20_f2", "worst_differs",
+                          "n_failed_starts"],
     "validation.csv": ["response", "model", "split", "r2", "rmse", "fit_time_s", "selected"],
     "predictions.csv": ["response", "model", "sample_id", "split", "actual", "predicted"],
     "sobol.csv": ["response", "variable", "first_order", "total", "total_low", "total_high", "share_percent",
                   "distinguishable"],
     "pareto.csv": [*DESIGN_VARIABLES, "L2", "f1_pred", "f2_pred", "max_rms_pred", "feasible_pred"],
     "verification.csv": ["role", *DESIGN_VARIABLES, "f1_pred", "f1", "f2_pred", "f2", "rel_error_f1", "feasible",
-                         "improvement_f1_percent", "improvement_f2_percent"],
+                         "improvement_f1_percent", "improvement_f2_percent", "f1_from_rest", "f2_from_rest",
+                         "f1_worst", "f2_worst", "worst_differs"],
+    "verification_conditions.csv": ["design_id", "role", "condition_id", "orbit_id", "rms_acceleration",
+                                    "basin_share", "from_rest"],
+    "basins.parquet": ["w0", "v0", "orbit", "status_code", "reason", "rms_acceleration", "stop_penetration",
+                       "basin_share", "from_rest"],
 }
 
 
@@ -37,7 +44,7 @@ def test_every_artifact_exists_with_its_columns(smoke_run):
         assert set(cols) <= set(df.columns), (name, set(cols) - set(df.columns))
     manifest = json.loads((folder.path / "manifest.json").read_text())
     assert set(ARTIFACTS) <= set(manifest["artifacts"])
-    assert {out for node in GRAPH for out in node.outputs} <= set(manifest["artifacts"])  # every stage's outputs
+    assert {out for node in GRAPH if not node.on_demand for out in node.outputs} <= set(manifest["artifacts"])  # every default stage's outputs
     assert set(STAGES) <= set(manifest["timings"])
     assert {"numpy", "scipy", "smt", "pymoo"} <= set(manifest["versions"])
     assert (folder.path / "metamodels" / "selection.json").exists()
@@ -68,7 +75,8 @@ def test_the_optimum_satisfies_the_constraints_on_the_full_model(smoke_run):
     d = opt["design"]
     assert d["n"] == int(d["n"])
     res = evaluate_designs([d], ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
-    assert res.status[0] == "ok"
+    assert cfg.study.orbit == "worst" and res.orbit == "worst"  # the default: every steady state
+    assert res.status[0] == "ok" and res.n_failed_starts.sum() == 0
     assert res.rms.max() <= cfg.study.rms_limit_m_s2
     assert cfg.study.L2_min_m - 1e-9 <= res.L2[0] <= cfg.study.L2_max_m + 1e-9
     ver = pd.read_csv(folder.path / "verification.csv")

@@ -14,15 +14,17 @@ import pytest
 
 FIGURES = ("fig07_gas_pressure.png", "fig08_wheel_force.png", "fig10_damping_force.png", "fig11_side_force.png",
            "fig12_acceleration.png", "fig13_sobol.png", "fig14_metamodel.png", "fig15_improvement.png",
-           "pareto_front.png", "pareto_designs.png")
+           "pareto_front.png", "pareto_designs.png", "basins.png")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 MIN_PNG_BYTES = 10_000
-MIN_TABLES = 8  # timings, per condition, validation, Sobol, Table 1, Table 2, verified designs, comparison
+MIN_TABLES = 9  # timings, per condition, validation, Sobol, Table 1, Table 2, verified designs, readings, comparison
 ROOT = Path(__file__).resolve().parents[2]
 A020_CONFIG = ROOT / "configs" / "paper-a020.yaml"
-# 40 designs of the A = 0.2 m study: 28 of their 360 simulations fail, 26 with the arm vertical, 2 with no
-# periodic state (a subset with both causes; sample + simulate take about 15 s).
-A020_SUBSET = ("sample.n_samples=40", "sample.seed=1", "simulate.progress=false")
+# 40 designs of the A = 0.2 m study, read from rest (one start per condition: sample + simulate take about
+# 15 s; every start of the grid, 15 per condition, takes minutes at this amplitude). With damped stops, and
+# with a start that finds no periodic state an entry of its own rather than a failure (MODEL.md 6.1), the
+# failures left are the arm reaching the vertical: 9 of the 360 simulations.
+A020_SUBSET = ("sample.n_samples=40", "sample.seed=1", "simulate.progress=false", "study.orbit=from_rest")
 
 # Each number the paper reports (MODEL.md section 8): a word of the row's quantity and the value.
 PAPER_VALUES = [
@@ -129,7 +131,7 @@ def test_markdown_shows_every_figure_and_the_tables(report_dir):
     for name in FIGURES:
         assert f"]({name})" in text
     for heading in ("Run", "Sample and full-model simulations", "Metamodels", "Sensitivity", "Optimum",
-                    "Verification", "Comparison with the paper"):
+                    "Verification", "Every steady state", "Comparison with the paper"):
         assert re.search(rf"^## {re.escape(heading)}", text, re.M), heading
     assert "```yaml" in text and "amplitude_m" in text
 
@@ -182,12 +184,15 @@ def test_failure_table_has_one_row_per_cause(a020_simulations):
 
     sims = a020_simulations
     failed = sims[sims["status"] != "ok"]
-    # The messages name the forcing period a run failed in, so they cannot be the key.
-    assert failed["message"].nunique() > 2
+    # The messages name the forcing period a run failed in, so they cannot be the key (here the failures
+    # happen to share one period).
+    assert len(failed) > 2
     table = failures_by_cause(sims)
     assert list(table.columns) == ["cause", "what happened", "failed simulations", "designs"]
-    assert sorted(table["cause"]) == ["arm_vertical", "no_periodic"]
+    assert list(table["cause"]) == ["arm_vertical"]
     assert table["failed simulations"].sum() == len(failed)
+    # a start that stays within the reach but finds no periodic state is a result (orbit length 0), not a failure
+    assert ((sims["orbit_periods"] == 0) & (sims["status"] == "ok")).any()
     for _, row in table.iterrows():
         # Read independently of the status code: the messages that begin with the cause's sentence.
         text = row["what happened"]
@@ -207,3 +212,21 @@ def test_html_escapes_what_it_shows():
     assert "&lt;script&gt;" in page and "x &amp; &lt;i&gt;y&lt;/i&gt;" in page
     text = environment(html=False).get_template("blocks.md.j2").module.table(view)
     assert "| x & <i>y</i> |" in text
+
+
+def test_the_readings_section_names_each_hidden_orbit_of_the_optimum(smoke_run, report_dir):
+    cfg, folder = smoke_run
+    text = (report_dir / "report.md").read_text(encoding="utf-8")
+    section = text[text.index("## Every steady state"):text.index("## Comparison with the paper")]
+    assert "study.orbit: worst" in section and "](basins.png)" in section
+    ver = pd.read_csv(folder.path / "verification.csv").set_index("role")
+    for role in ("baseline", "paper optimum", "optimum"):  # the table of both readings
+        assert re.search(rf"^\| {role} \| ", section, re.M), role
+    # the optimum's conditions whose worst orbit is not the one the start from rest reaches, one sentence each
+    c = pd.read_csv(folder.path / "verification_conditions.csv")
+    c = c[(c["role"] == "optimum") & c["from_rest"] & (c["orbit_id"] > 0)]
+    sentences = re.findall(r"^- At (\S+) degC, (\S+) Hz ", section, re.M)
+    assert sorted(sentences) == sorted((f"{T:g}", f"{f:g}") for T, f in zip(c["temperature_C"], c["frequency_Hz"]))
+    assert bool(ver.loc["optimum", "worst_differs"]) == bool(len(c))
+    if not len(c):
+        assert "In every condition our optimum's worst steady state is the one the start from rest reaches" in section

@@ -6,11 +6,14 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.config import load_config
+from pipeline.config import ModelContext, load_config, parse_config
+from pipeline.model.study import evaluate_designs
 from pipeline.runner import run_stage
+from pipeline.stages.simulate import SIM_COLUMNS, study_frames
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SMOKE = os.path.join(ROOT, "configs", "smoke.yaml")
@@ -38,12 +41,16 @@ def test_simulate_artifacts_have_their_columns(reference_run):
     cfg, path = reference_run
     sims = pd.read_parquet(path / "simulations.parquet")
     resp = pd.read_parquet(path / "responses.parquet")
-    assert len(resp) == cfg.sample.n_samples and len(sims) == cfg.sample.n_samples * 2
-    for col in ("sample_id", "condition_id", "status", "message", "rms_acceleration", "peak_acceleration",
-                "max_side_force", "travel_min", "travel_max", "stop_penetration"):
+    assert len(resp) == cfg.sample.n_samples
+    # a row per design x condition x orbit: every design x condition at least once
+    assert len(sims[["sample_id", "condition_id"]].drop_duplicates()) == cfg.sample.n_samples * 2 <= len(sims)
+    for col in ("sample_id", "condition_id", "orbit_id", "status", "message", "rms_acceleration", "peak_acceleration",
+                "max_side_force", "travel_min", "travel_max", "stop_penetration", "orbit_periods", "basin_share",
+                "from_rest", "settle_time"):
         assert col in sims.columns
     for col in ("sample_id", "L1", "L3", "Dz", "Dd", "n", "L2", "f1", "f2", "max_rms", "rms_T20_f2",
-                "rms_T120_f2", "feasible", "status"):
+                "rms_T120_f2", "side_T20_f2", "stop_T20_f2", "n_orbits_T20_f2", "feasible", "status",
+                "worst_differs", "n_failed_starts"):
         assert col in resp.columns
     ok = resp["status"] == "ok"
     # f1 recomputed from the per-condition values (population deviation, lambda 3)
@@ -54,6 +61,52 @@ def test_simulate_artifacts_have_their_columns(reference_run):
     assert counts.max() - counts.min() <= 1  # every integer level covered evenly
     manifest = (path / "manifest.json").read_text()
     assert "responses.parquet" in manifest and "numpy" in manifest
+
+
+def test_one_row_per_orbit_and_the_responses_agree_with_them(reference_run):
+    cfg, path = reference_run
+    sims = pd.read_parquet(path / "simulations.parquet")
+    resp = pd.read_parquet(path / "responses.parquet").set_index("sample_id")
+    assert list(sims.columns) == SIM_COLUMNS
+    several = 0
+    for (sid, j), c in sims.groupby(["sample_id", "condition_id"]):
+        d, label = resp.loc[sid], f"T{c['temperature_C'].iloc[0]:g}_f{c['frequency_Hz'].iloc[0]:g}"
+        assert list(c["orbit_id"]) == list(range(len(c)))  # ranked by RMS, the worst first
+        assert (np.diff(c["rms_acceleration"].to_numpy()) < 0).all()
+        assert d[f"n_orbits_{label}"] == len(c) and d[f"rms_{label}"] == c["rms_acceleration"].iloc[0]
+        assert d[f"side_{label}"] == c["max_side_force"].max()  # every orbit
+        assert d[f"stop_{label}"] == (c["stop_penetration"].iloc[0] > 0)  # the worst orbit rides a stop
+        if d["n_failed_starts"] == 0:  # no start fails at 0.05 m here: the basins cover the 15 starts
+            assert c["from_rest"].sum() == 1 and c["basin_share"].sum() == pytest.approx(1.0)
+        several += len(c) > 1
+    assert several > 0  # the smoke sample has designs with a hidden orbit at 2 Hz
+    # worst_differs: the worst orbit's RMS is not the one from rest in some condition
+    rest = sims[sims["from_rest"]].set_index(["sample_id", "condition_id"])["rms_acceleration"]
+    worst = sims[sims["orbit_id"] == 0].set_index(["sample_id", "condition_id"])["rms_acceleration"]
+    differs = (np.abs(worst - rest.reindex(worst.index)) > 1e-3 * worst).groupby(level=0).any()
+    pd.testing.assert_series_equal(differs, resp["worst_differs"], check_names=False)
+
+
+# A soft short-armed design at 0.2 m, 2 Hz, 20 degC: 8 of its 15 starts (the start from rest among them) take
+# the arm to the vertical; the other 7 reach one orbit. An arm too short for the travel fails every start.
+BREAKS = {"L1": 0.3561, "L3": 0.3078, "Dz": 0.0057, "Dd": 0.0106, "n": 5}
+TOO_SHORT = {"L1": 0.15, "L3": 0.23, "Dz": 0.003, "Dd": 0.005, "n": 3}
+
+
+def test_failed_starts_and_failed_conditions_in_the_frames():
+    ctx = ModelContext(parse_config({"study": {"temperatures_C": [20], "frequencies_Hz": [2], "amplitude_m": 0.2}}))
+    result = evaluate_designs([BREAKS, TOO_SHORT], ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
+    sims, resp = study_frames(result, ctx, [7, 8])
+    breaks, short = sims[sims["sample_id"] == 7], sims[sims["sample_id"] == 8]
+    assert (breaks["status"] == "ok").all() and len(breaks) == 1
+    # the basin shares sum to 1 minus the failed share, and no row is the rest start's (it failed)
+    assert breaks["basin_share"].sum() == pytest.approx(1 - 8 / 15) and not breaks["from_rest"].any()
+    assert resp.set_index("sample_id").loc[7, "n_failed_starts"] == 8
+    assert not resp.set_index("sample_id").loc[7, "feasible"]  # a bump can break it
+    # every start failed: one row, no orbit, the reason kept
+    (row,) = short.to_dict("records")
+    assert row["status"] == "failed" and row["orbit_id"] == -1 and row["reason"] == "invalid_design"
+    assert np.isnan(row["rms_acceleration"]) and row["message"]
 
 
 def test_same_config_gives_identical_samples_and_responses(reference_run, tmp_path):
@@ -100,7 +153,7 @@ def test_resume_after_kill_gives_the_uninterrupted_result(reference_run, tmp_pat
     ("sample:\n  bogus: 1\n", ["unknown key 'sample.bogus'"]),
     ("design_space:\n  Dz: [0.006, 0.002]\n", ["Dz", "below"]),
     ("sample:\n  n_samples: ten\n", ["sample.n_samples='ten'"]),
-    ("fit:\n  candidates: [gp]\n", ["fit.candidates.0='gp'", "kriging"]),
+    ("fit:\n  candidates: [gaussian]\n", ["fit.candidates.0='gaussian'", "kriging"]),
 ])
 def test_bad_config_exits_2_with_one_line(tmp_path, yaml_text, words):
     f = tmp_path / "bad.yaml"

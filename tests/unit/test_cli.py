@@ -2,6 +2,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,6 +10,7 @@ import pytest
 from pipeline.cli import main
 
 BASE = "L1=0.4,L3=0.23,Dz=0.003,Dd=0.005,n=3"
+SMOKE = str(Path(__file__).resolve().parents[2] / "configs" / "smoke.yaml")
 
 
 def run_cli(capsys, *args):
@@ -41,6 +43,9 @@ def test_evaluate_nine_conditions_fills_objectives(capsys):
     assert doc["f1"] == pytest.approx(rms.mean() + 3 * rms.std(), rel=1e-12)
     assert doc["f2"] == pytest.approx(max(c["max_side_force"] for c in doc["conditions"]))
     assert doc["feasible"] is False  # baseline L2 = 0.12991 < 0.13
+    # ... and says so: the L2 limit is its only violation (every RMS is 1.0-2.3 m/s^2, far under 25)
+    assert doc["violations"] == [{"constraint": "L2_min", "value": doc["L2"], "limit": 0.13,
+                                  "message": "L2 = 0.12991 m < 0.13 m"}]
 
 
 def test_evaluate_amplitude_and_eos_options(capsys):
@@ -48,7 +53,7 @@ def test_evaluate_amplitude_and_eos_options(capsys):
                         "--amplitude", "0.2", "--eos", "reference", "--json")
     doc = json.loads(out)
     assert doc["eos"] == "reference" and doc["conditions"][0]["amplitude_m"] == 0.2
-    assert doc["conditions"][0]["stop_penetration"] > 0.02  # passes full jounce at 0.2 m
+    assert doc["conditions"][0]["stop_penetration"] > 0.01  # passes full jounce at 0.2 m (damped stops: 17 mm)
 
 
 def test_evaluate_readable_table(capsys):
@@ -108,6 +113,13 @@ def test_damper_json(capsys):
     (["evaluate", "--design", BASE, "--temperature", "abc"], ["--temperature", "'abc'"]),
     (["damper", "--design", BASE, "--velocity", "x"], ["--velocity", "'x'"]),
     (["evaluate"], ["--design"]),
+    (["evaluate", "--design", BASE, "--orbit", "best"], ["--orbit", "'best'", "worst, from_rest"]),
+    (["sample", "--config", SMOKE, "--set", "study.orbit=best"], ["study.orbit='best'", "worst"]),
+    (["sample", "--config", SMOKE, "--set", "model.ride.start_travel=[-1,0,1.5]"],
+     ["model.ride.start_travel", "1.5", "[-1, 1]"]),
+    (["sample", "--config", SMOKE, "--set", "model.ride.start_velocity=[-0.5,0.5]"],
+     ["model.ride.start_velocity", "0 among them"]),
+    (["sample", "--config", SMOKE, "--set", "model.parameters.c_stop=-1"], ["c_stop", ">= 0"]),
     (["fit", "--config", "does/not/exist.yaml"], ["does/not/exist.yaml", "not found"]),
 ])
 def test_bad_input_one_line_exit_2(capsys, args, words):
@@ -142,6 +154,129 @@ def test_evaluate_readable_nine_conditions_prints_each_objective(capsys):
 
     code, out, _ = run_cli(capsys, "evaluate", "--design", BASE)
     last = out.strip().splitlines()[-1]
-    assert code == 0 and "feasible: False" in last
+    assert code == 0 and "feasible: False (L2 = 0.12991 m < 0.13 m)" in last  # the reason, not just the verdict
     for o in OBJECTIVES:
         assert f"{o.label} = " in last and o.unit in last
+
+
+def test_violations_name_each_failed_constraint(capsys, tmp_path):
+    # A lowered RMS limit (2 m/s^2) puts the baseline's 3 Hz conditions (RMS 2.30) over it, the 1-2 Hz
+    # ones (1.04, 1.30) under it; a lowered L2 window (0.10-0.12 m) puts L2 = 0.12991 m above it.
+    config = _config_file(tmp_path, {"study": {"rms_limit_m_s2": 2.0, "L2_min_m": 0.10, "L2_max_m": 0.12,
+                                             "temperatures_C": [20], "frequencies_Hz": [1, 3]}})
+    code, out, _ = run_cli(capsys, "evaluate", "--design", BASE, "--config", config, "--json")
+    doc = json.loads(out)
+    assert code == 0 and doc["feasible"] is False
+    kinds = [v["constraint"] for v in doc["violations"]]
+    assert kinds == ["L2_max", "rms_limit"]
+    l2, rms = doc["violations"]
+    assert l2["limit"] == 0.12 and l2["message"] == "L2 = 0.12991 m > 0.12 m"
+    three = doc["conditions"][1]
+    assert (rms["temperature_C"], rms["frequency_Hz"], rms["orbit"]) == (20, 3, 0)
+    assert rms["value"] == three["orbits"][0]["rms_acceleration"] and rms["limit"] == 2.0
+    assert rms["message"].startswith("RMS = 2.3") and "> 2 m/s^2 at 20 degC, 3 Hz, 0.05 m" in rms["message"]
+
+
+def test_violations_of_a_failed_condition(capsys):
+    code, out, _ = run_cli(capsys, "evaluate", "--design", "L1=0.15,L3=0.23,Dz=0.003,Dd=0.005,n=3",
+                           "--temperature", "20", "--frequency", "1", "--json")
+    doc = json.loads(out)
+    (v,) = doc["violations"]
+    assert v["constraint"] == "condition_failed" and "20 degC, 1 Hz" in v["message"]
+    assert doc["conditions"][0]["orbits"] == [] and doc["conditions"][0]["n_orbits"] == 0
+
+
+def _config_file(tmp_path, raw):
+    import yaml
+
+    path = tmp_path / "cli.yaml"
+    path.write_text(yaml.safe_dump({"run": {"name": "cli"}, **raw}))
+    return str(path)
+
+
+# -- every steady state (MODEL.md sections 6.1, 7): the contract an independent implementation is checked by
+
+CONDITION_KEYS = {"temperature_C", "frequency_Hz", "amplitude_m", "status", "message", "rms_acceleration",
+                  "peak_acceleration", "max_side_force", "travel_min", "travel_max", "stop_penetration",
+                  "stop_force_peak", "orbit_periods", "settle_time", "orbits", "n_orbits", "n_starts",
+                  "n_failed_starts"}
+ORBIT_KEYS = {"rms_acceleration", "peak_acceleration", "max_side_force", "travel_min", "travel_max",
+              "stop_penetration", "stop_force_peak", "orbit_periods", "basin_share", "from_rest"}
+# The optimum of the study's first full run (MODEL.md 6.1): at 20 degC, 1 Hz, 0.05 m a calm orbit from rest
+# (RMS 1.13) and, from the bump start and most others, an orbit riding the rebound stop (RMS 7.73, 11 mm).
+FIRST_OPTIMUM = "L1=0.594,L3=0.360,Dz=0.00323,Dd=0.00866,n=4"
+# A soft short-armed design at 0.2 m, 2 Hz, 20 degC: 8 of the 15 starts (the start from rest among them) take
+# the arm to the vertical, the other 7 reach one orbit riding both stops.
+BREAKS = ("L1=0.3561,L3=0.3078,Dz=0.0057,Dd=0.0106,n=5", "--temperature", "20", "--frequency", "2",
+          "--amplitude", "0.2")
+ENVELOPE = {"rms_acceleration": max, "peak_acceleration": max, "max_side_force": max, "stop_penetration": max,
+            "stop_force_peak": max, "travel_min": min, "travel_max": max}
+
+
+def _evaluate(capsys, design, *args):
+    code, out, _ = run_cli(capsys, "evaluate", "--design", design, *args, "--json")
+    assert code == 0
+    return json.loads(out)
+
+
+@pytest.mark.parametrize("orbit, n_starts", [("worst", 15), ("from_rest", 1)])
+def test_evaluate_json_keys_in_both_readings(capsys, orbit, n_starts):
+    doc = _evaluate(capsys, BASE, "--temperature", "20", "--frequency", "1", "--orbit", orbit)
+    assert doc["orbit"] == orbit and isinstance(doc["violations"], list)
+    (c,) = doc["conditions"]
+    assert set(c) == CONDITION_KEYS
+    assert c["n_starts"] == n_starts and c["n_failed_starts"] == 0 and c["n_orbits"] == len(c["orbits"]) == 1
+    (o,) = c["orbits"]  # the baseline has one steady state here (MODEL.md section 7)
+    assert set(o) == ORBIT_KEYS and o["from_rest"] is True and o["basin_share"] == 1.0
+    assert o["rms_acceleration"] == c["rms_acceleration"] == pytest.approx(1.04, abs=0.01)
+
+
+def test_the_config_gives_the_default_reading(capsys, tmp_path):
+    config = _config_file(tmp_path, {"study": {"orbit": "from_rest"}})
+    doc = _evaluate(capsys, BASE, "--temperature", "20", "--frequency", "1", "--config", config)
+    assert doc["orbit"] == "from_rest" and doc["conditions"][0]["n_starts"] == 1
+    assert _evaluate(capsys, BASE, "--temperature", "20", "--frequency", "1")["orbit"] == "worst"
+
+
+def test_a_design_with_two_orbits_lists_both(capsys):
+    worst = _evaluate(capsys, FIRST_OPTIMUM, "--temperature", "20", "--frequency", "1")
+    (c,) = worst["conditions"]
+    assert c["n_orbits"] == 2 and c["n_starts"] == 15 and c["n_failed_starts"] == 0
+    stop, calm = c["orbits"]  # largest RMS first
+    assert stop["rms_acceleration"] == pytest.approx(7.73, rel=0.01)
+    assert stop["travel_min"] < -0.12 and stop["stop_penetration"] == pytest.approx(0.011, abs=1e-3)  # rebound
+    assert calm["rms_acceleration"] == pytest.approx(1.13, abs=0.01) and calm["stop_penetration"] == 0.0
+    assert (stop["from_rest"], calm["from_rest"]) == (False, True)
+    assert stop["basin_share"] + calm["basin_share"] == pytest.approx(1.0)
+    assert stop["basin_share"] > 0.5  # most starts (MODEL.md: 11 of 15) ride the stop
+    for key, combine in ENVELOPE.items():  # the condition's figures are the envelope over its orbits
+        assert c[key] == combine(stop[key], calm[key]), key
+    assert c["orbit_periods"] == stop["orbit_periods"] == 1
+    # the paper's reading: one start, the calm orbit, the same figures as the worst run's orbit from rest
+    rest = _evaluate(capsys, FIRST_OPTIMUM, "--temperature", "20", "--frequency", "1", "--orbit", "from_rest")
+    (r,) = rest["conditions"]
+    assert r["n_starts"] == 1 and len(r["orbits"]) == 1 and r["orbits"][0]["from_rest"] is True
+    for key in ENVELOPE:
+        assert r[key] == pytest.approx(calm[key], rel=1e-3, abs=1e-6), key
+
+
+def test_the_table_names_the_orbits(capsys):
+    code, out, _ = run_cli(capsys, "evaluate", "--design", FIRST_OPTIMUM, "--temperature", "20", "--frequency", "1")
+    row = next(line for line in out.splitlines() if line.split()[:2] == ["20", "1"])
+    assert code == 0 and "2 orbits: 7.7" in row and " / 1.13 from rest" in row
+
+
+def test_a_failed_start_is_a_violation_in_the_worst_reading_only(capsys):
+    worst = _evaluate(capsys, *BREAKS)
+    (c,) = worst["conditions"]
+    assert c["status"] == "ok" and c["n_failed_starts"] == 8 and c["n_starts"] == 15
+    assert sum(o["basin_share"] for o in c["orbits"]) == pytest.approx(7 / 15)
+    assert not any(o["from_rest"] for o in c["orbits"])  # the start from rest is one of the failed ones
+    kinds = {v["constraint"]: v for v in worst["violations"]}
+    assert kinds["failed_start"]["value"] == 8 and "arm_vertical" in kinds["failed_start"]["message"]
+    assert set(kinds) == {"L2_min", "rms_limit", "failed_start"}  # L2 0.117 m; RMS 77 m/s^2 on both stops
+    rest = _evaluate(capsys, *BREAKS, "--orbit", "from_rest")
+    (r,) = rest["conditions"]
+    assert r["status"] == "failed" and r["orbits"] == [] and r["n_failed_starts"] == 1
+    assert [v["constraint"] for v in rest["violations"]] == ["L2_min", "condition_failed"]
+    assert rest["feasible"] is worst["feasible"] is False

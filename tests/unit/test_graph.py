@@ -56,16 +56,18 @@ def test_graph_is_in_topological_order_and_every_artifact_has_one_writer():
         for name in n.inputs:
             assert name in written, f"{n.name} reads {name}, which no stage writes"
             assert name in seen, f"{n.name} reads {name} before the stage that writes it"
+        for name in n.optional:
+            assert name in seen, f"{n.name} reads {name} (optional) before the stage that writes it"
         assert n.outputs, f"{n.name} writes nothing"
         seen.update(n.outputs)
 
 
 def test_upstream_and_lineage_follow_the_inputs():
     assert graph.upstream("sample") == ("sample",)
-    assert graph.upstream("verify") == ("sample", "simulate", "fit", "optimize", "verify")
+    assert graph.upstream("verify") == ("sample", "simulate", "fit", "optimize", "refine", "verify")
     assert "sensitivity" not in graph.upstream("optimize")
-    assert graph.upstream("trajectories") == ("trajectories",)
-    assert graph.upstream("report") == graph.stage_names()
+    assert graph.upstream("trajectories") == ("sample", "simulate", "fit", "optimize", "refine", "trajectories")  # basins of the optimum
+    assert graph.upstream("report") == graph.default_stages()  # the audit is an optional input only
     assert graph.lineage_params("fit")[-1] == "fit" and "sensitivity" not in graph.lineage_params("optimize")
     assert graph.producer("responses.parquet") == "simulate" and graph.producer("nothing.csv") is None
 
@@ -89,7 +91,7 @@ def test_node_names_real_config_keys_code_and_function(node):
         assert any(p.is_file() for p in PKG.glob(pattern)), f"{node.name}: code glob {pattern!r} matches no file"
     module, func = node.func.split(":")
     assert callable(getattr(importlib.import_module(module), func))
-    assert set(node.resources) <= {"store", "manifest"}
+    assert set(node.resources) <= {"store", "round_stores", "manifest"}
 
 
 def _package_imports(path):
@@ -141,6 +143,19 @@ def test_makefile_has_one_rule_per_stage_matching_the_graph():
     assert RULES["all"][0] == ["report"]
 
 
+def test_on_demand_stages_stay_out_of_run_and_all():
+    """The audit costs thousands of designs: `isu run` / `make all` never run it, nothing requires its outputs."""
+    on_demand = [n for n in GRAPH if n.on_demand]
+    assert [n.name for n in on_demand] == ["audit"]
+    assert "audit" in graph.stage_names() and "audit" not in graph.default_stages()
+    required = {name for n in GRAPH for name in n.inputs}
+    for n in on_demand:
+        assert not required & set(n.outputs), f"a stage requires an output of the on-demand {n.name}"
+        assert n.name not in graph.upstream("report")
+    assert set(graph.node("audit").outputs) <= set(graph.node("report").optional)
+    assert "$(AUDITED)" in RULES[f"$(DATA)/{graph.make_file('report')}"][0]  # make reruns the report after it
+
+
 def test_makefile_keeps_its_documented_entry_points():
     for target in ("help", "all", "test", "test-slow", "benchmark"):
         assert target in RULES and (COMMENTS[target] or "").startswith(f"## {target}:")
@@ -148,7 +163,7 @@ def test_makefile_keeps_its_documented_entry_points():
 
 
 def test_everything_derived_agrees_with_the_graph():
-    assert config.STAGES == graph.stage_names()
+    assert config.STAGES == graph.default_stages()
     assert set(config.LINEAGE) == set(graph.stage_names())
     assert artifacts.PRODUCER == graph.producers()
     sub = next(a for a in cli.build_parser()._actions if a.dest == "command")

@@ -1,5 +1,6 @@
 """The trajectories stage: long tables and a JSON summary that give the report back exactly the
-runs of the full model (through the files' formats), and a failed run kept as data."""
+runs of the full model (through the files' formats), a failed run kept as data, and the chosen
+optimum's basins (which start reaches which steady state)."""
 import io
 import json
 
@@ -11,15 +12,22 @@ from pipeline.config import ModelContext, parse_config
 from pipeline.model.characteristics import static_curves
 from pipeline.model.parameters import BASELINE_DESIGN
 from pipeline.model.ride import steady_trajectory
-from pipeline.stages.trajectories import HISTORY_COLUMNS, as_runs, run
+from pipeline.stages import StageError
+from pipeline.stages.trajectories import BASIN_COLUMNS, BASIN_TRAVEL, BASIN_VELOCITY, HISTORY_COLUMNS, as_runs, \
+    basins_frame, run
 
-FAILING_AMPLITUDE = 1.0  # [m]: the baseline's arm passes the vertical (the wheel travel exceeds L1)
+FAILING_AMPLITUDE = 2.0  # [m]: at 3 Hz the baseline's arm passes the vertical, the damped stops notwithstanding
 
 
-def _stage(**section):
+# The optimum of the study's first full run (MODEL.md 6.1): at 20 degC, 1 Hz, 0.05 m a calm orbit from rest
+# (RMS 1.13 m/s^2) and an orbit riding the rebound stop (RMS 7.73, 11 mm) from the bump start (w0 0, v0 +0.5).
+FIRST_OPTIMUM = {"L1": 0.594, "L3": 0.360, "Dz": 0.00323, "Dd": 0.00866, "n": 4}
+
+
+def _stage(optimum=BASELINE_DESIGN, **section):
     cfg = parse_config({"run": {"name": "t"}, "trajectories": {"temperatures_C": [20.0], **section}})
     ctx = ModelContext(cfg)
-    return run({}, cfg.trajectories, ctx), ctx
+    return run({"optimum.json": {"design": optimum}}, cfg.trajectories, ctx), ctx
 
 
 def _through_files(out):
@@ -37,7 +45,7 @@ def paper_sinusoid():
 
 def test_outputs_are_long_tables(paper_sinusoid):
     out, _ = paper_sinusoid
-    assert set(out) == {"trajectories.parquet", "static_curves.parquet", "trajectories.json"}
+    assert set(out) == {"trajectories.parquet", "static_curves.parquet", "trajectories.json", "basins.parquet"}
     traj = out["trajectories.parquet"]
     assert list(traj.columns) == ["run", "temperature_C", *HISTORY_COLUMNS]
     assert set(traj["run"]) == {"sweep", "study"} and set(traj["temperature_C"]) == {20.0}
@@ -69,3 +77,47 @@ def test_a_failed_run_is_data():
     runs = _through_files(out)
     assert runs["sweep"][20.0]["history"] is None and np.isnan(runs["sweep"][20.0]["rms_acceleration"])
     assert runs["study"][20.0]["history"] is not None
+
+
+def test_the_basins_artifact_covers_the_grid(paper_sinusoid):
+    out, ctx = paper_sinusoid
+    b = out["basins.parquet"]
+    assert list(b.columns) == list(BASIN_COLUMNS) and len(b) == len(BASIN_TRAVEL) * len(BASIN_VELOCITY)
+    assert set(b["travel_fraction"]) >= {-1.0, -0.5, 0.0, 0.25, 0.5}  # the study's starts are on the finer grid
+    assert set(b["v0"]) >= {-0.5, 0.0, 0.5}
+    assert (b["frequency_Hz"] == 1.0).all() and (b["amplitude_m"] == ctx.config.study.amplitude_m).all()
+    assert out["trajectories.json"]["basins"]["design"] == BASELINE_DESIGN
+    # the baseline has one steady state at 1 Hz (MODEL.md section 7): every start reaches it
+    assert (b["orbit"] == 0).all() and (b["basin_share"] == 1.0).all() and b["from_rest"].all()
+
+
+def test_basins_of_a_design_with_two_orbits_on_a_tiny_grid():
+    ctx = ModelContext(parse_config({"run": {"name": "t"}}))
+    travel, velocity = (-1.0, 0.0, 0.5), (0.0, 0.5)
+    b = basins_frame(FIRST_OPTIMUM, 20.0, 1.0, 0.05, ctx, travel=travel, velocity=velocity)
+    assert len(b) == 6 and (b["status_code"] == 0).all()
+    # w0 from the fractions: L_RE = -0.12 m, 0, L_JA / 2 = 0.1815 m; x_s(0) = -w0
+    np.testing.assert_allclose(sorted(set(b["w0"])), [-0.12, 0.0, 0.1815])
+    start = b.set_index(["travel_fraction", "v0"])
+    rest, bump = start.loc[(0.0, 0.0)], start.loc[(0.0, 0.5)]
+    assert rest["from_rest"] and rest["rms_acceleration"] == pytest.approx(1.13, abs=0.01)
+    assert rest["stop_penetration"] == 0.0
+    assert not bump["from_rest"] and bump["rms_acceleration"] == pytest.approx(7.73, rel=0.01)
+    assert bump["travel_min"] < ctx.params.L_RE  # it rides the rebound stop
+    assert bump["orbit"] == 0 and rest["orbit"] == 1  # largest RMS first
+    for k, rows in b.groupby("orbit"):  # an orbit's basin share is its share of this grid
+        assert (rows["basin_share"] == len(rows) / len(b)).all()
+    # the same starts in the study's grid (which holds these six) reach the same orbits
+    from pipeline.model.study import StudySettings, evaluate_designs
+
+    res = evaluate_designs([FIRST_OPTIMUM], StudySettings.grid([20.0], [1.0], 0.05), ctx.params, ctx.eos, ctx.ride)
+    s = res.starts
+    for _, row in b.iterrows():
+        i = np.flatnonzero(np.isclose(s.w0, row["w0"]) & np.isclose(s.v0, row["v0"]))[0]
+        assert res.orbits.rms_acceleration[s.orbit[i]] == pytest.approx(row["rms_acceleration"], rel=1e-3)
+
+
+def test_the_basins_need_the_optimum():
+    cfg = parse_config({"run": {"name": "t"}})
+    with pytest.raises(StageError, match="optimum.json .* rerun `make optimize`"):
+        run({"optimum.json": {"f1_pred": 1.0}}, cfg.trajectories, ModelContext(cfg))

@@ -1,5 +1,9 @@
 """The verify stage with the real model on a reduced study (20 degC x 2, 3 Hz).
 
+The study reads from rest (``study.orbit: from_rest``, the paper's reading) so that the solve_ivp
+reference, which starts from rest, checks the table's objectives independently; the stage still runs
+every start of the grid, and the last tests check the worst reading of the same designs.
+
 Expected values are independent of the stage's own table: objectives from the
 per-condition rows and the definitions (f1 = mean + 3 population std of the
 RMS, f2 = max side force); relative errors from predictions chosen as known
@@ -20,7 +24,8 @@ from pipeline.stages.verify import verify
 # The RMS limit lowered from the paper's 25 m/s^2 so that this reduced study's RMS values
 # (1-4 m/s^2 at 0.05 m amplitude) fall on both sides of it.
 RMS_LIMIT = 2.5
-CFG = parse_config({"study": {"temperatures_C": [20], "frequencies_Hz": [2, 3], "rms_limit_m_s2": RMS_LIMIT}})
+STUDY = {"temperatures_C": [20], "frequencies_Hz": [2, 3], "rms_limit_m_s2": RMS_LIMIT}
+CFG = parse_config({"study": {**STUDY, "orbit": "from_rest"}})
 CTX = ModelContext(CFG)
 OPT = {"L1": 0.50, "L3": 0.30, "Dz": 0.005, "Dd": 0.010, "n": 2}
 SOFT = {"L1": 0.45, "L3": 0.25, "Dz": 0.004, "Dd": 0.006, "n": 4}
@@ -84,7 +89,17 @@ def test_one_row_per_design_with_roles(verified):
     assert table.loc[table["role"].isin(["baseline", "paper_optimum"]), ["f1_pred", "f2_pred"]].isna().all().all()
     assert (table["status"] == "ok").all()
     assert sorted(conditions["role"].unique()) == ["baseline", "optimum", "paper_optimum"]
-    assert len(conditions) == 3 * len(CTX.study.conditions)
+    _one_row_per_orbit(conditions)
+
+
+def _one_row_per_orbit(conditions):
+    """Every condition of each role: orbits ranked by RMS, exactly one reached from rest, basin shares
+    summing to 1 (no start fails at 0.05 m in these designs)."""
+    for (role, j), c in conditions.groupby(["role", "condition_id"]):
+        assert list(c["orbit_id"]) == list(range(len(c))), (role, j)
+        assert (np.diff(c["rms_acceleration"].to_numpy()) < 0).all()
+        assert c["from_rest"].sum() == 1 and c["basin_share"].sum() == pytest.approx(1.0)
+    assert len(conditions.groupby(["role", "condition_id"])) == 3 * len(CTX.study.conditions)
 
 
 def test_objectives_agree_with_the_condition_rows(verified):
@@ -93,6 +108,7 @@ def test_objectives_agree_with_the_condition_rows(verified):
         row = table[table["role"] == role].iloc[0]
         c = conditions[conditions["role"] == role]
         assert (c["design_id"] == row["design_id"]).all()
+        c = c[c["from_rest"]]  # the reading of the table
         assert row["f2"] == c["max_side_force"].max()
         rms = c["rms_acceleration"].to_numpy()
         assert row["f1"] == pytest.approx(rms.mean() + 3.0 * rms.std(ddof=0), rel=1e-12)
@@ -198,4 +214,50 @@ def test_without_the_front_only_three_designs_run(reference):
     section = CFG.verify.model_copy(update={"verify_front": False})
     table, conditions = verify(_pareto(reference), OPTIMUM, section, CTX)
     assert list(table["role"]) == ["optimum", "baseline", "paper_optimum"]
-    assert len(conditions) == 3 * len(CTX.study.conditions)
+    _one_row_per_orbit(conditions)
+
+
+# -- the worst reading (MODEL.md section 7) of the same designs, and both readings from one run.
+# At 2 Hz the soft designs (the optimum OPT, SOFT, the paper's optimum) reach, from most starts but not from
+# rest, an orbit riding the rebound stop (OPT: RMS 8.7 m/s^2 against 0.76 from rest); at 3 Hz, and the
+# baseline at both, there is one orbit.
+WORST_CFG = parse_config({"study": STUDY, "verify": {"verify_front": False}})
+
+
+@pytest.fixture(scope="module")
+def worst(reference):
+    return verify(_pareto(reference), OPTIMUM, WORST_CFG.verify, ModelContext(WORST_CFG))
+
+
+def test_worst_reading_reads_every_orbit(worst):
+    table, conditions = worst
+    _one_row_per_orbit(conditions)
+    for role in ("optimum", "baseline", "paper_optimum"):
+        row = table[table["role"] == role].iloc[0]
+        c = conditions[conditions["role"] == role]
+        assert row["f2"] == c["max_side_force"].max()  # every orbit
+        rms = c.loc[c["orbit_id"] == 0, "rms_acceleration"].to_numpy()  # the worst orbit per condition
+        assert row["f1"] == pytest.approx(rms.mean() + 3.0 * rms.std(ddof=0), rel=1e-12)
+        assert row["max_rms"] == rms.max()
+    opt, base = table.iloc[0], table.iloc[1]
+    hidden = conditions[(conditions["role"] == "optimum") & (conditions["frequency_Hz"] == 2.0)]
+    assert len(hidden) == 2 and hidden["stop_penetration"].iloc[0] > 0 and not hidden["from_rest"].iloc[0]
+    assert opt["max_rms"] > RMS_LIMIT and not opt["feasible"]  # its hidden stop orbit breaks the RMS limit
+    assert bool(opt["worst_differs"]) and not bool(base["worst_differs"])
+
+
+def test_both_readings_come_from_one_run(verified, worst):
+    rest, worst_table = verified[0].iloc[:3], worst[0]
+    for r in ("f1", "f2"):
+        assert (rest[r] == rest[f"{r}_from_rest"]).all() and (worst_table[r] == worst_table[f"{r}_worst"]).all()
+        for col in (f"{r}_from_rest", f"{r}_worst"):  # the same in either study reading
+            np.testing.assert_array_equal(rest[col].to_numpy(), worst_table[col].to_numpy())
+    # one orbit per condition: the readings agree; a hidden orbit: the worst reading is larger
+    base = worst_table.iloc[1]
+    assert base["f1_worst"] == base["f1_from_rest"] and base["f2_worst"] == base["f2_from_rest"]
+    opt = worst_table.iloc[0]
+    assert opt["f1_worst"] > 5 * opt["f1_from_rest"] and opt["f2_worst"] > opt["f2_from_rest"]
+    # the from-rest reading of the worst run is the orbit each condition's start from rest reached
+    c = worst[1]
+    c = c[(c["role"] == "optimum") & c["from_rest"]]
+    assert opt["f2_from_rest"] == c["max_side_force"].max()
