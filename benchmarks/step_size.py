@@ -58,7 +58,9 @@ def main():
     ap.add_argument("--steps", default="0.5,1,2,2.5,3,4,5", help="RK4 steps to test [ms]")
     ap.add_argument("--designs", type=int, default=5, help="LHS designs besides the three named ones")
     ap.add_argument("--contact-step", type=float, default=RideSettings().contact_step * 1e3,
-                    help="largest substep on a stop [ms]")
+                    help="largest substep on a stop's damping ramp and across a kink [ms]")
+    ap.add_argument("--stiff-step", type=float, default=RideSettings().stiff_step * 1e3,
+                    help="largest substep on a stop past its ramp [ms]")
     args = ap.parse_args()
     params = sun2025()
     rows = cases(args.designs, params)
@@ -70,7 +72,8 @@ def main():
           f"{(np.nan_to_num(ref.stop_penetration[periodic]) > 0).sum()} on a stop)")
     print(f"{'step [ms]':>10} {'RMS err':>10} {'peak acc err':>13} {'side err':>10} {'orbit changed':>14}")
     for h in (float(x) for x in args.steps.split(",")):
-        res, _, _ = run(rows, dataclasses.replace(RideSettings(), max_step=h * 1e-3, min_steps_per_period=8, contact_step=args.contact_step * 1e-3), params)
+        res, _, _ = run(rows, dataclasses.replace(RideSettings(), max_step=h * 1e-3, min_steps_per_period=8, contact_step=args.contact_step * 1e-3,
+                                                stiff_step=args.stiff_step * 1e-3), params)
         same = periodic & (res.status == "ok") & (res.orbit_periods == ref.orbit_periods)
         with np.errstate(invalid="ignore"):  # NaN beyond each orbit's k states
             dist = np.nanmin((np.abs(res.periodic_state[:, None] - ref_states) / scale[:, None]).max(axis=2), axis=1)

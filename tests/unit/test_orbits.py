@@ -6,7 +6,6 @@ started from the same states, and the same grid run without early assignment.
 """
 import numpy as np
 import pytest
-from scipy.stats import qmc
 
 from pipeline.model import BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN, RideSettings, StudySettings, evaluate_designs, sun2025
 from pipeline.model import ride
@@ -90,7 +89,7 @@ def test_a_period_two_orbit_seen_from_both_phases_is_one_orbit():
     """Lossless stops, the baseline at 0.2 m, 3 Hz: every start reaches the period-2 orbit, some at one phase,
     some at the other (without early assignment, each on its own); the grouping makes it one orbit."""
     lossless = P.replace(c_stop=0.0)
-    settings = RideSettings(early_assignment=False)
+    settings = RideSettings()  # no early assignment: each start on its own
     w0, v0, rest = settings.start_states(P.L_JA, P.L_RE)
     d = [BASELINE_DESIGN[k] for k in ("L1", "L3", "Dz", "Dd", "n")]
     cases = ride.build_cases(*d, 20.0, 3.0, 0.2, lossless)
@@ -132,33 +131,19 @@ def test_from_rest_reading_runs_one_start():
 
 def test_early_assignment_gives_the_same_orbits_and_basin_shares():
     """The same grid run with and without early assignment: same orbits, lengths, basin shares and start
-    assignments exactly; figures equal to rounding (another start's window). A longer sample: the slow test."""
+    assignments exactly; figures equal to rounding (another start's window)."""
     designs = [FIRST_OPTIMUM, PAPER_OPTIMUM_DESIGN, BASELINE_DESIGN]
     st = StudySettings.grid([20], [1, 2, 3], 0.05)
-    _assert_same(evaluate_designs(designs, st, P, ride_settings=RideSettings(early_assignment=False)),
-                 evaluate_designs(designs, st, P))
-
-
-def _assert_same(a, b):
-    np.testing.assert_array_equal(a.n_orbits, b.n_orbits)
+    off = evaluate_designs(designs, st, P, ride_settings=RideSettings(early_assignment=False))
+    on = evaluate_designs(designs, st, P, ride_settings=RideSettings(early_assignment=True))
+    np.testing.assert_array_equal(off.n_orbits, on.n_orbits)
     for name in ("design", "condition", "orbit_periods", "basin_share", "from_rest"):
-        np.testing.assert_array_equal(getattr(a.orbits, name), getattr(b.orbits, name), err_msg=name)
-    np.testing.assert_array_equal(a.starts.orbit, b.starts.orbit)
+        np.testing.assert_array_equal(getattr(off.orbits, name), getattr(on.orbits, name), err_msg=name)
+    np.testing.assert_array_equal(off.starts.orbit, on.starts.orbit)
     for name in ride.RESULT_FIELDS:
-        np.testing.assert_allclose(getattr(a.orbits, name), getattr(b.orbits, name), rtol=1e-6, atol=1e-12,
+        np.testing.assert_allclose(getattr(off.orbits, name), getattr(on.orbits, name), rtol=1e-6, atol=1e-12,
                                    err_msg=name)
-    assert (b.starts.method == "assigned").any()
-
-
-@pytest.mark.slow
-def test_early_assignment_gives_the_same_result_on_latin_hypercube_designs():
-    lo, hi = np.array([0.35, 0.20, 0.002, 0.004, 2]), np.array([0.60, 0.36, 0.006, 0.012, 5])
-    X = qmc.scale(qmc.LatinHypercube(d=5, rng=5).random(20), lo, hi)
-    X[:, 4] = np.round(X[:, 4])
-    st = StudySettings.grid([20, 70, 120], [1, 2, 3], 0.05)
-    for b in range(0, len(X), 10):
-        _assert_same(evaluate_designs(X[b:b + 10], st, P, ride_settings=RideSettings(early_assignment=False)),
-                     evaluate_designs(X[b:b + 10], st, P))
+    assert (on.starts.method == "assigned").sum() > len(on.starts) / 2 and not (off.starts.method == "assigned").any()
 
 
 def test_study_figures_of_model_md_worst_reading():

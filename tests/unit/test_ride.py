@@ -27,7 +27,7 @@ def _linear_forces(sn, cs, xs, vs, p, tab):
     w = amp * sn - xs
     wd = amp * om * cs - vs
     acc = (p[ride.C_KSTOP] * w + p[ride.C_CCOMP] * wd) / p[ride.C_MS]
-    return acc, 0.0, w, 0.0, 0.0, 1.0, 0.0, ride.OK, 0
+    return acc, 0.0, w, 0.0, 0.0, 1.0, 0.0, ride.OK, 0, 0
 
 
 LINEAR = ride.Integrator(_linear_forces)
@@ -137,7 +137,8 @@ OLD = {
                   0.03422357046, 0.03507972036, 0.06690229261, 0.1087067853, 0.03524407617, 0.066924889,
                   0.110333257, 0.03535270183, 0.06693544344, 0.1112236964]},
 }
-OLD_NUMERICS = RideSettings(max_step=1e-3, min_steps_per_period=200, window_orbits=5, contact_step=1.0)
+OLD_NUMERICS = RideSettings(max_step=1e-3, min_steps_per_period=200, window_orbits=5, contact_step=1.0,
+                            stiff_step=1.0)
 
 
 @pytest.mark.parametrize("A", [0.05, 0.2])

@@ -22,7 +22,10 @@ Modules, one per concept:
   :class:`Cases`;
 - :mod:`.steady`: the steady-state driver :func:`steady_states`,
   :func:`simulate_cases` and :func:`steady_trajectory`;
+- :mod:`.history`: the runs' recent states and statistics, the forward
+  convergence test;
 - :mod:`.shooting`: Newton shooting on the k-period map;
+- :mod:`.assignment`: early assignment of a condition's starts to known orbits;
 - :mod:`.orbits`: the grid of starts per condition, grouped into orbits
   (:func:`condition_orbits`, :class:`OrbitTable`, :func:`basins`).
 """
@@ -34,7 +37,8 @@ from .integrator import SUBSTEPS, Integrator
 from .results import (ARM_VERTICAL, GAS_TABLE, GAS_VOLUME, INVALID_DESIGN, NO_PERIODIC, OK, REASONS, RESULT_FIELDS,
                       ROD_OPEN, STATUS_MESSAGES, RideResult, RideSettings, Status, reasons)
 from .orbits import ENVELOPE, ConditionOrbits, OrbitTable, StartTable, basins, condition_orbits
-from .steady import NONPERIODIC_PERIODS, SAME_ORBIT_TOL, simulate_cases, steady_states, steady_trajectory
+from .assignment import SAME_ORBIT_TOL
+from .steady import NONPERIODIC_PERIODS, simulate_cases, steady_states, steady_trajectory
 
 #: The ISU integrator's compiled period driver and trajectory recorder.
 advance = ISU.advance

@@ -22,8 +22,13 @@ from ..gas import EOS_BB, EOS_IDEAL_ADIABATIC, EOS_IDEAL_ISOTHERMAL
 from .columns import (C_A, C_A0, C_AMP, C_AO, C_B, C_B0, C_C, C_CCOMP, C_CPHI, C_CREB, C_CSTOP, C_DSTOP, C_EOS, C_G,
                       C_GAMMA, C_H, C_IL1, C_IMS, C_INMOL, C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R,
                       C_R1S, C_SPHI, C_T, C_TAB, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST)
-from .integrator import Integrator
+from .integrator import FINE, SMOOTH, STIFF, Integrator
 from .results import ARM_VERTICAL, GAS_TABLE, GAS_VOLUME, OK, ROD_OPEN
+
+
+STROKE_REBOUND, STROKE_COMPRESSION = 0, 1  # pieces of the law between the stops (the orifice law's coefficient)
+# Refinement of each piece of the stop law (linkage.STOP_*): free, ramp, past the ramp, clamped.
+STOP_REFINEMENT = (SMOOTH, FINE, STIFF, SMOOTH)
 
 
 @njit  # not cached itself: it is compiled into the cached kernels of ISU
@@ -48,12 +53,12 @@ def isu_law(sn, cs, xs, vs, p, tab_lnp):
     -------
     tuple
         (acc [m/s^2], F_cs [N], w [m], F_k [N], F_c [N], G [-], F_stop [N],
-        code, regime); code != OK (:mod:`.results`) flags a state the model
-        cannot represent, and the other entries except w are then 0; regime
-        is the piece of the law the state is on: minus the piece of the stop
-        law on a stop (:func:`~pipeline.model.linkage.stop_regime`, a stiff
-        piece), else 1 in compression, 0 in rebound (the damper's orifice law
-        changes its coefficient with the stroke).
+        code, regime, stiff); code != OK (:mod:`.results`) flags a state the
+        model cannot represent, and the other entries except w are then 0;
+        regime is the piece of the law the state is on: minus the piece of
+        the stop law on a stop (:func:`~pipeline.model.linkage.stop_regime`),
+        else the damper's stroke (its orifice law changes coefficient), and
+        stiff the substeps that piece needs (:mod:`.integrator`).
     """
     amp = p[C_AMP]
     q = amp * sn
@@ -62,13 +67,13 @@ def isu_law(sn, cs, xs, vs, p, tab_lnp):
     wd = qd - vs
     s = (w + p[C_XST]) * p[C_IL1]  # sin(theta_w)
     if abs(s) >= 1.0 - _kin.REACH_MARGIN:
-        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ARM_VERTICAL, 0
+        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ARM_VERTICAL, 0, 0
     closes, r1, tan3, G = _kin.crank_slider(s, p[C_SPHI], p[C_CPHI], p[C_L1], p[C_L2], p[C_L3], p[C_H])
     if not closes:
-        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ROD_OPEN, 0
+        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, ROD_OPEN, 0, 0
     V = p[C_VST] - p[C_AO] * (r1 - p[C_R1S])  # Eqs. 18, 23 with dZ = (A_o / A_g) dY
     if V <= 0.0:
-        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, GAS_VOLUME, 0
+        return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, GAS_VOLUME, 0, 0
     # The equation of state by its named code (gas.EOS_CODE). Written here rather than
     # in a helper taking the row: that call is not inlined and slows the kernel by ~9 %.
     eos = int(p[C_EOS])
@@ -81,17 +86,18 @@ def isu_law(sn, cs, xs, vs, p, tab_lnp):
     else:  # EOS_REFERENCE: build_cases writes only the codes of gas.EOS_CODE
         P = _gas.table_pressure(V * p[C_INMOL], p[C_TLNV0], p[C_TDLNV], tab_lnp[int(p[C_TAB])])
         if np.isnan(P):  # outside the table
-            return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, GAS_TABLE, 0
+            return 0.0, 0.0, w, 0.0, 0.0, 0.0, 0.0, GAS_TABLE, 0, 0
     F_k = P * p[C_AO]  # Eq. 29
     F_c = _damper.damper_force_scalar(G * wd, p[C_CCOMP], p[C_CREB])  # Eq. 31 at the piston velocity G w'
     F_P = F_k + F_c
     F_cs, F_w = _linkage.side_and_wheel_force(F_P, G, tan3, p[C_MU])  # Eqs. 19-20, 30, 33
     F_stop = _linkage.stop_force(w, wd, p[C_LJA], p[C_LRE], p[C_KSTOP], p[C_CSTOP], p[C_DSTOP])  # MODEL.md 6
     acc = (F_w + F_stop) * p[C_IMS] - p[C_G]  # Eq. 35
-    # The piece of the law (the integrator's substeps): on a stop a stiff piece (negative), else the stroke.
+    # The piece of the law and the substeps it needs (integrator): on a stop its piece, else the damper's stroke.
     stop = _linkage.stop_regime(w, F_stop, p[C_LJA], p[C_LRE], p[C_DSTOP])
-    regime = -stop if stop != _linkage.STOP_FREE else (1 if wd > 0.0 else 0)
-    return acc, F_cs, w, F_k, F_c, G, F_stop, OK, regime
+    if stop == _linkage.STOP_FREE:
+        return acc, F_cs, w, F_k, F_c, G, F_stop, OK, (STROKE_COMPRESSION if wd > 0.0 else STROKE_REBOUND), SMOOTH
+    return acc, F_cs, w, F_k, F_c, G, F_stop, OK, -stop, STOP_REFINEMENT[stop]
 
 
 @njit

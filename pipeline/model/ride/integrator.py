@@ -5,16 +5,19 @@ conditions is integrated in one call, period by period, writing per-period
 statistics (:data:`~.columns.STATS`) and the state at each period's end.
 
 A force law is piecewise smooth: it reports which piece (``regime``) a state
-is on, negative for a stiff piece (the ISU: the stroke of the damper between
-the stops, and on a stop its damping ramp, past the ramp, or clamped). A
-step whose RK4 stages see more than one piece straddles a kink of the
-right-hand side, where RK4 loses its order, and a step on a stiff piece
-would need a shorter step: both are redone in ``nsub`` equal substeps (a
-step is refined whenever any of its stages touches a stiff piece, so the
-refinement does not switch on and off inside the stiff phase, which would
-make the Poincare map jump and foil the shooting's finite differences), and
-so is a step whose trial stages leave the model's reach (in
-:data:`SUBSTEPS`). The mean square of x_s'' is integrated with the state, by
+is on and how finely that piece must be stepped (``stiff``: :data:`SMOOTH`,
+:data:`STIFF`, :data:`FINE`). For the ISU the pieces are the damper's two
+strokes between the stops (smooth), the stop past its damping ramp (stiff:
+1e7 N/m under 3000 kg), the damping ramp (fine: the force grows over 1 mm)
+and the clamp (smooth). A step whose RK4 stages see more than one piece
+straddles a kink of the right-hand side, where RK4 loses its order: it is
+redone in ``nsub`` equal substeps, as is a step that touches a fine piece; a
+step that touches a stiff piece is redone in ``nstiff`` substeps, and one
+whose trial stages leave the model's reach in at least :data:`SUBSTEPS`. A
+step is refined whenever any of its stages touches such a piece, not only
+across its ends, so the refinement does not switch on and off inside a
+stiff phase (which would make the Poincare map jump and foil the shooting's
+finite differences). The mean square of x_s'' is integrated with the state, by
 the RK4 weights of each (sub)step's stages (as the quadrature of x_s''^2 as a
 third state would be: a sum of samples would lose its order at every kink
 whatever the substeps); the extremes are taken over every (sub)step's end
@@ -53,10 +56,11 @@ class Integrator:
     """Compiled RK4 stepping and period driver around a force law.
 
     ``forces(sin_phase, cos_phase, xs, vs, p, tab_lnp)`` must be a numba
-    dispatcher returning (acc, F_cs, w, F_k, F_c, G, F_stop, code, regime)
-    like :func:`~.forces.isu_law`, the road's phase 2 pi f t given by its
-    sine and cosine: ``code`` != OK for a state the model cannot
-    represent, ``regime`` the piece of a piecewise law the state is in. The
+    dispatcher returning (acc, F_cs, w, F_k, F_c, G, F_stop, code, regime,
+    stiff) like :func:`~.forces.isu_law`, the road's phase 2 pi f t given by
+    its sine and cosine: ``code`` != OK for a state the model cannot
+    represent, ``regime`` the piece of a piecewise law the state is on and
+    ``stiff`` the refinement that piece needs (module docstring). The
     ISU model uses :data:`~.forces.ISU`; the tests build one around a linear
     spring-damper to check the integrator and the steady-state driver
     against a closed-form solution.
@@ -73,9 +77,9 @@ class Integrator:
     Attributes
     ----------
     advance : numba dispatcher
-        ``advance(Y, P, nper, nsteps, nsub, tab_lnp, stats, Yend, status)``, see :func:`_advance`.
+        ``advance(Y, P, nper, nsteps, nsub, nstiff, tab_lnp, stats, Yend, status)``, see :func:`_advance`.
     trajectory : numba dispatcher
-        ``trajectory(y0, p, nsteps, nper, nsub, tab_lnp) -> (out, code)``, see :func:`_trajectory`.
+        ``trajectory(y0, p, nsteps, nper, nsub, nstiff, tab_lnp) -> (out, code)``, see :func:`_trajectory`.
     """
 
     def __init__(self, forces, sources=None):
@@ -107,7 +111,9 @@ def _compile(template, namespace, tag, cache):
 
 
 # Entries of the force law's tuple.
-F_ACC, F_SIDE, F_W, F_SPRING, F_DAMPER, F_G, F_STOP, F_CODE, F_REGIME = range(9)
+F_ACC, F_SIDE, F_W, F_SPRING, F_DAMPER, F_G, F_STOP, F_CODE, F_REGIME, F_STIFF = range(10)
+# The refinement a piece of the law needs (F_STIFF): none, the stiff substeps, the fine substeps.
+SMOOTH, STIFF, FINE = 0, 1, 2
 
 # Running statistics of a period (the array ``st`` of the kernel): sums and extremes, then the last samples.
 (R_SQ, R_PEAK, R_SIDE, R_WMIN, R_WMAX, R_STOPF,  # integral of x_s''^2 [m^2/s^3], peaks, extremes
@@ -184,63 +190,79 @@ def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tab_lnp):
     """One classical RK4 step from (xs, vs), whose forces f0 are known, to the road phases (sin, cos) given.
 
     (snh, csh) is the road's phase half a step on, (sn1, cs1) a step on.
-    Returns (xs, vs, code, kink, sq): code != 0 if a trial stage left the
-    reach, kink when a stage is in another regime than the start or the
-    start is on a stiff piece (negative regime), sq the
-    step's integral of x_s''^2 by the RK4 weights [m^2/s^3].
+    Returns (xs, vs, code, need, sq): code != 0 if a trial stage left the
+    reach; need the refinement the step needs (:data:`FINE` when a stage is
+    on another piece than the start, else the largest ``stiff`` of its
+    stages); sq the step's integral of x_s''^2 by the RK4 weights [m^2/s^3].
     """
     a1 = f0[F_ACC]
     h2 = 0.5 * dt
     s2 = forces(snh, csh, xs + h2 * vs, vs + h2 * a1, p, tab_lnp)  # noqa: F821 (bound by Integrator)
     if s2[F_CODE] != OK:
-        return xs, vs, s2[F_CODE], True, 0.0
+        return xs, vs, s2[F_CODE], FINE, 0.0
     v2 = vs + h2 * a1
     s3 = forces(snh, csh, xs + h2 * v2, vs + h2 * s2[F_ACC], p, tab_lnp)  # noqa: F821
     if s3[F_CODE] != OK:
-        return xs, vs, s3[F_CODE], True, 0.0
+        return xs, vs, s3[F_CODE], FINE, 0.0
     v3 = vs + h2 * s2[F_ACC]
     s4 = forces(sn1, cs1, xs + dt * v3, vs + dt * s3[F_ACC], p, tab_lnp)  # noqa: F821
     if s4[F_CODE] != OK:
-        return xs, vs, s4[F_CODE], True, 0.0
+        return xs, vs, s4[F_CODE], FINE, 0.0
     v4 = vs + dt * s3[F_ACC]
     xn = xs + dt / 6.0 * (vs + 2.0 * v2 + 2.0 * v3 + v4)
     vn = vs + dt / 6.0 * (a1 + 2.0 * s2[F_ACC] + 2.0 * s3[F_ACC] + s4[F_ACC])
     sq = dt / 6.0 * (a1 * a1 + 2.0 * s2[F_ACC] ** 2 + 2.0 * s3[F_ACC] ** 2 + s4[F_ACC] ** 2)
     r = f0[F_REGIME]
-    kink = s2[F_REGIME] != r or s3[F_REGIME] != r or s4[F_REGIME] != r or r < 0
-    return xn, vn, OK, kink, sq
+    if s2[F_REGIME] != r or s3[F_REGIME] != r or s4[F_REGIME] != r:
+        need = FINE
+    else:
+        need = max(f0[F_STIFF], s2[F_STIFF], s3[F_STIFF], s4[F_STIFF])
+    return xn, vn, OK, need, sq
 
 
-def _step(s, xs, vs, dt, f0, ph, nsub, p, tab_lnp, st):
+def _step(s, xs, vs, dt, f0, ph, nsub, nstiff, p, tab_lnp, st):
     """Step s of a period (dt, phase table ph) from (xs, vs) with forces f0; every end sample goes into ``st``.
 
-    The step is redone in ``nsub`` substeps (if ``nsub`` > 1) when it
-    straddles a change of regime, and in :data:`SUBSTEPS` when a trial stage
-    leaves the model's reach. Returns (xs, vs, code, f): code != 0 only when
+    The step is redone in ``nsub`` substeps when it straddles a change of
+    regime or touches a piece that needs fine substeps, in ``nstiff`` when it
+    touches a stiff piece, and in at least :data:`SUBSTEPS` when a trial
+    stage leaves the model's reach. Returns (xs, vs, code, f): code != 0 only when
     the trajectory itself (a substep's end) or a substep's trial stages leave
     the reach; f the forces at the end.
     """
-    xn, vn, code, kink, sq = _rk4(xs, vs, dt, f0, ph[2 * s + 1, 0], ph[2 * s + 1, 1],  # noqa: F821
+    xn, vn, code, need, sq = _rk4(xs, vs, dt, f0, ph[2 * s + 1, 0], ph[2 * s + 1, 1],  # noqa: F821
                                   ph[2 * s + 2, 0], ph[2 * s + 2, 1], p, tab_lnp)
     if code == OK:
         f1 = forces(ph[2 * s + 2, 0], ph[2 * s + 2, 1], xn, vn, p, tab_lnp)  # noqa: F821
         if f1[F_CODE] != OK:
             return xn, vn, f1[F_CODE], f1
-        if nsub <= 1 or not (kink or f1[F_REGIME] != f0[F_REGIME] or f1[F_REGIME] < 0):
+        need = FINE if f1[F_REGIME] != f0[F_REGIME] else max(need, f1[F_STIFF])
+        m = nsub if need == FINE else (nstiff if need == STIFF else 1)
+        if m <= 1:
             st[R_SQ] += sq
             _sample(st, f1, MAIN_STEP)
             return xn, vn, OK, f1
-    m = nsub if code == OK else max(nsub, SUBSTEPS)
+    else:
+        m = max(nsub, SUBSTEPS)
     hs = dt / m
-    om = p[C_OMEGA]
+    # The road's phase at the half substeps, by rotating the step's start through half a substep at a time.
+    ch = np.cos(0.5 * p[C_OMEGA] * hs)
+    sh = np.sin(0.5 * p[C_OMEGA] * hs)
+    sn0 = ph[2 * s, 0]
+    cs0 = ph[2 * s, 1]
     f = f0
     for j in range(m):
-        th = om * (s * dt + j * hs)
-        last = j == m - 1
-        sn1 = ph[2 * s + 2, 0] if last else np.sin(th + om * hs)
-        cs1 = ph[2 * s + 2, 1] if last else np.cos(th + om * hs)
-        xs, vs, code, kink, sq = _rk4(xs, vs, hs, f, np.sin(th + 0.5 * om * hs), np.cos(th + 0.5 * om * hs),  # noqa: F821
-                                      sn1, cs1, p, tab_lnp)
+        snh = sn0 * ch + cs0 * sh
+        csh = cs0 * ch - sn0 * sh
+        if j == m - 1:
+            sn1 = ph[2 * s + 2, 0]
+            cs1 = ph[2 * s + 2, 1]
+        else:
+            sn1 = snh * ch + csh * sh
+            cs1 = csh * ch - snh * sh
+        xs, vs, code, need, sq = _rk4(xs, vs, hs, f, snh, csh, sn1, cs1, p, tab_lnp)  # noqa: F821
+        sn0 = sn1
+        cs0 = cs1
         if code != OK:
             return xs, vs, code, f
         f = forces(sn1, cs1, xs, vs, p, tab_lnp)  # noqa: F821
@@ -251,7 +273,7 @@ def _step(s, xs, vs, dt, f0, ph, nsub, p, tab_lnp, st):
     return xs, vs, OK, f
 
 
-def _advance(Y, P, nper, nsteps, nsub, tab_lnp, stats, Yend, status):
+def _advance(Y, P, nper, nsteps, nsub, nstiff, tab_lnp, stats, Yend, status):
     """Integrate each simulation ``nper[i]`` forcing periods from phase 0.
 
     Parameters
@@ -262,9 +284,10 @@ def _advance(Y, P, nper, nsteps, nsub, tab_lnp, stats, Yend, status):
         Parameter rows.
     nper, nsteps : ndarray of int, shape (n,)
         Periods to integrate (0 skips the row) and RK4 steps per period.
-    nsub : ndarray of int, shape (n,)
-        Substeps of a step that straddles a change of the law's regime or
-        touches a stiff piece (1: none).
+    nsub, nstiff : ndarray of int, shape (n,)
+        Substeps of a step that straddles a change of the law's piece or
+        touches a piece that needs fine substeps, and of a step that touches
+        a stiff piece (1: none).
     tab_lnp : ndarray, shape (n_tables, n_points)
         ln P of the reference-EOS tables (a dummy row when none is used).
     stats : ndarray, shape (n, max(nper), N_STATS)
@@ -284,6 +307,7 @@ def _advance(Y, P, nper, nsteps, nsub, tab_lnp, stats, Yend, status):
         p = P[i]
         N = nsteps[i]
         m = nsub[i]
+        ms = nstiff[i]
         if ph.shape[0] != 2 * N + 1:
             ph = _phase_table(N)
         dt = 2.0 * np.pi / p[C_OMEGA] / N
@@ -297,7 +321,7 @@ def _advance(Y, P, nper, nsteps, nsub, tab_lnp, stats, Yend, status):
         for k in range(nper[i]):
             _period_start(st, f)
             for s in range(N):
-                xs, vs, code, f = _step(s, xs, vs, dt, f, ph, m, p, tab_lnp, st)  # noqa: F821
+                xs, vs, code, f = _step(s, xs, vs, dt, f, ph, m, ms, p, tab_lnp, st)  # noqa: F821
                 if code != OK:
                     status[i] = code
                     break
@@ -318,7 +342,7 @@ def _advance(Y, P, nper, nsteps, nsub, tab_lnp, stats, Yend, status):
         Y[i, 1] = vs
 
 
-def _trajectory(y0, p, nsteps, nper, nsub, tab_lnp):
+def _trajectory(y0, p, nsteps, nper, nsub, nstiff, tab_lnp):
     """Time history of one simulation over ``nper`` periods from state y0 at phase 0.
 
     Returns an array of shape (nper * nsteps + 1, 9): t, x_s, x_s', w, acc,
@@ -347,5 +371,5 @@ def _trajectory(y0, p, nsteps, nper, nsub, tab_lnp):
         out[k, 8] = f[F_G]
         if k == nper * nsteps:
             break
-        xs, vs, code, f = _step(k % nsteps, xs, vs, dt, f, ph, nsub, p, tab_lnp, st)  # noqa: F821
+        xs, vs, code, f = _step(k % nsteps, xs, vs, dt, f, ph, nsub, nstiff, p, tab_lnp, st)  # noqa: F821
     return out, code

@@ -6,7 +6,7 @@ state (:func:`~.steady.steady_states`), and the starts are grouped into the
 distinct orbits they reach:
 
 - two starts reached the same periodic orbit when their periodic phase-0
-  states agree to :data:`~.steady.SAME_ORBIT_TOL` (scaled by A and A 2 pi f),
+  states agree to :data:`~.assignment.SAME_ORBIT_TOL` (scaled by A and A 2 pi f),
   for a k-period orbit against each of its k phase-0 states (so a period-2
   orbit seen from its two phases is one orbit);
 - all starts with a non-periodic steady state form one entry, orbit length 0,
@@ -29,7 +29,8 @@ import numpy as np
 from .cases import build_cases
 from .forces import ISU
 from .results import OK, RESULT_FIELDS, RideResult, RideSettings
-from .steady import SAME_ORBIT_TOL, steady_states
+from .assignment import SAME_ORBIT_TOL
+from .steady import steady_states
 
 #: How each figure combines over a condition's orbits in the envelope.
 ENVELOPE = {"rms_acceleration": np.max, "peak_acceleration": np.max, "max_side_force": np.max,

@@ -54,6 +54,8 @@ STATUS_MESSAGES = {
     NO_PERIODIC: "no periodic steady state found",
 }
 
+STEP_ROUNDING = 1e-9  # Step counts are ceilings of ratios that may be a rounding error above an integer.
+
 #: Reason of every code: ``REASONS[code]``.
 REASONS = {int(s): s.reason for s in Status}
 
@@ -69,16 +71,18 @@ class RideSettings:
 
     The defaults are measured (``benchmarks/step_size.py``: RMS, peaks and
     side force of 75 steady states, 16 of them on a stop, against a 0.125 ms
-    reference). RK4 is resolved far beyond the study's 0.1 %: the step is
-    the largest that keeps every RMS within 1e-4 of the reference, 10 ms
-    (RMS within 6e-5, peak acceleration 7e-4, side force 4e-5; 12 ms
-    exceeds 1e-4), where it used to be 1 ms with at least 200 steps per
-    period, because the steps that touch a stop or straddle a kink of the
-    law are taken in substeps of at most ``contact_step`` = 0.5 ms (0.75 ms
-    exceeds 1e-4 at any step). The window is 2 orbits: its figures agree
-    with 5 orbits' to 4e-11 (one orbit misses the refinement of its first
-    sample's peak, 2e-4). ``min_steps_per_period`` is only a floor for
-    frequencies above 3 Hz.
+    reference). RK4 at the old 1 ms (at least 200 steps per period) was far
+    more accurate than needed away from the stops and not accurate enough on
+    them (RMS up to 3e-3 off: the damping ramp acts over 1 mm of travel).
+    Now the steps that touch the ramp or straddle a kink of the law are
+    taken in substeps of at most ``contact_step`` = 0.5 ms (0.75 ms exceeds
+    1e-4), those on a stop past its ramp in substeps of at most
+    ``stiff_step`` = 2.5 ms (5 ms: side force 1.3e-3), and the step is the
+    largest that keeps every RMS within 1e-4 of the reference: 10 ms (RMS
+    within 6e-5, peak acceleration 7e-4, side force 3e-4; 12 ms exceeds
+    1e-4). The window is 2 orbits: its figures agree with 5 orbits' to
+    4e-11 (one orbit misses the refinement of its first sample's peak).
+    ``min_steps_per_period`` is only a floor for frequencies above 3 Hz.
 
     Attributes
     ----------
@@ -105,9 +109,11 @@ class RideSettings:
     min_periods : int
         Periods integrated before any convergence check.
     contact_step : float
-        Largest substep [s] of an RK4 step that touches a travel stop or
-        straddles a kink of the law (:mod:`.integrator`); a value of at least
-        the step turns this refinement off.
+        Largest substep [s] of an RK4 step that touches a stop's damping ramp
+        or straddles a kink of the law (:mod:`.integrator`); a value of at
+        least the step turns this refinement off.
+    stiff_step : float
+        Largest substep [s] of an RK4 step that touches a stop past its ramp.
     start_travel : tuple of float
         Wheel travel of the starts at phase 0 (MODEL.md section 6.1), as
         fractions of the travel to the stop on that side, in -1..1: -1 is full
@@ -120,7 +126,12 @@ class RideSettings:
         Cap on the simulated time of every start but the start from rest [s].
     early_assignment : bool
         Let a start that comes near an orbit already found for its condition
-        stop and be assigned to it (same orbits and basin shares, less work).
+        stop and be assigned to it (:mod:`.assignment`). Off by default: it
+        saves about 7 % of the worst reading's work, and on 200 of the
+        paper's sample designs it changed the ending of 4 starts of 120,000
+        (chaotic starts passing within reach of a calm orbit, which without
+        it stay non-periodic to their cap); on the tests' designs the orbits
+        and basin shares are the same.
     """
 
     max_step: float = 1e-2
@@ -134,10 +145,11 @@ class RideSettings:
     shooting_trigger: float = 2e-2
     min_periods: int = 4
     contact_step: float = 5e-4
+    stiff_step: float = 2.5e-3
     start_travel: tuple = (-1.0, -0.5, 0.0, 0.25, 0.5)
     start_velocity: tuple = (-0.5, 0.0, 0.5)
     start_max_time: float = 150.0
-    early_assignment: bool = True
+    early_assignment: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "start_travel", tuple(float(x) for x in self.start_travel))
@@ -154,6 +166,7 @@ class RideSettings:
             "min_periods": self.min_periods >= 2,
             "start_max_time": self.start_max_time > 0,
             "contact_step": self.contact_step > 0,
+            "stiff_step": self.stiff_step > 0,
         }
         for name, ok in checks.items():
             if not ok:
@@ -165,10 +178,14 @@ class RideSettings:
                 raise ValueError(f"ride setting {name}={v!r}: must be distinct {allowed}, 0 among them "
                                  f"(the start from rest)")
 
-    def substeps_per_step(self, frequency):
-        """Substeps of a refined step at ``frequency`` [Hz] (int array, 1: no refinement)."""
+    def substeps_per_step(self, frequency, substep=None):
+        """Substeps of a refined step at ``frequency`` [Hz] (int array, 1: no refinement).
+
+        ``substep`` is the largest substep [s], default ``contact_step``.
+        """
         step = 1.0 / (np.asarray(frequency, dtype=float) * self.steps_per_period(frequency))
-        return np.maximum(np.ceil(step / self.contact_step - STEP_ROUNDING), 1).astype(np.int64)
+        h = self.contact_step if substep is None else substep
+        return np.maximum(np.ceil(step / h - STEP_ROUNDING), 1).astype(np.int64)
 
     def start_states(self, L_JA, L_RE):
         """The grid of starts: (w0 [m], x_s'(0) [m/s]) arrays, travel-major, and the index of the start from rest.
@@ -190,8 +207,6 @@ class RideSettings:
         per_step = np.ceil(1.0 / (f * self.max_step) - STEP_ROUNDING)  # 1 Hz at 10 ms: 100 steps, not 101
         return np.maximum(self.min_steps_per_period, per_step).astype(np.int64)
 
-
-STEP_ROUNDING = 1e-9  # Step counts are ceilings of ratios that may be a rounding error above an integer.
 
 RESULT_FIELDS = ("rms_acceleration", "peak_acceleration", "max_side_force", "travel_min",
                  "travel_max", "stop_penetration", "stop_force_peak")

@@ -17,12 +17,19 @@ from .results import OK
 SHOOT_ITERATIONS = 8  # Newton iterations on the k-period map.
 SHOOT_DELTA = 1e-7  # Scaled finite-difference step of the shooting Jacobian.
 SHOOT_RESIDUAL = 1e-10  # Scaled residual at which a shooting solution has converged.
+SHOOT_VERIFY = 1e-6  # Scaled residual below which the next Newton step needs no new Jacobian (it lands within 1e-10).
 SHOOT_REACH = 0.2  # Largest scaled distance of an accepted shooting solution from the trajectory.
 MIN_PERIOD_FACTOR = 100  # A window repeats with a shorter period d when its states agree to this x state_tol.
 
 
-def shoot(y0, P_rows, k, nsteps, nsub, tables, integrator):
+def shoot(y0, P_rows, k, nsteps, nsub, nstiff, tables, integrator):
     """Newton's method on the k-period map for rows starting at y0.
+
+    Each iteration integrates the state and, for the finite-difference
+    Jacobian, two perturbed states over k periods; once the residual is below
+    :data:`SHOOT_VERIFY` Newton's next step is known to land within
+    SHOOT_RESIDUAL (quadratic convergence) and the next iteration integrates
+    the state alone, with the last Jacobian.
 
     Returns (y, ok, rad): the periodic state, whether it was accepted
     (converged, stable and near y0), and the spectral radius of the k-period
@@ -34,40 +41,43 @@ def shoot(y0, P_rows, k, nsteps, nsub, tables, integrator):
     ok = np.zeros(m, dtype=bool)
     alive = np.ones(m, dtype=bool)
     rad = np.full(m, np.inf)
-    delta = SHOOT_DELTA
+    J = np.zeros((m, 2, 2))
+    res = np.full(m, np.inf)
     for _ in range(SHOOT_ITERATIONS):
         live = np.flatnonzero(alive & ~ok)
         if live.size == 0:
             break
+        full = live[res[live] >= SHOOT_VERIFY]  # rows that need a new Jacobian
+        rows = np.concatenate([live, full, full])
+        dy = np.zeros((rows.size, 2))
+        dy[live.size:live.size + full.size, 0] = SHOOT_DELTA
+        dy[live.size + full.size:, 1] = SHOOT_DELTA
+        Yb = y[rows] + dy * scale[rows]
+        kb = k[rows]
+        stats = np.zeros((rows.size, int(kb.max()), N_STATS))
+        Yend = np.zeros((rows.size, int(kb.max()), 2))
+        status = np.zeros(rows.size, dtype=np.int64)
+        integrator.advance(Yb, P_rows[rows], kb, nsteps[rows], nsub[rows], nstiff[rows], tables, stats, Yend, status)
         L = live.size
-        Yb = np.concatenate([y[live], y[live] + np.array([1.0, 0.0]) * delta * scale[live],
-                             y[live] + np.array([0.0, 1.0]) * delta * scale[live]])
-        Pb = np.concatenate([P_rows[live]] * 3)
-        kb = np.concatenate([k[live]] * 3)
-        nb = np.concatenate([nsteps[live]] * 3)
-        mb = np.concatenate([nsub[live]] * 3)
-        maxk = int(kb.max())
-        stats = np.zeros((3 * L, maxk, N_STATS))
-        Yend = np.zeros((3 * L, maxk, 2))
-        status = np.zeros(3 * L, dtype=np.int64)
-        integrator.advance(Yb, Pb, kb, nb, mb, tables, stats, Yend, status)
-        good = (status.reshape(3, L) == OK).all(axis=0)
+        good = status[:L] == OK
         phi = Yb[:L]
         F = (phi - y[live]) / scale[live]
-        J = np.empty((L, 2, 2))
-        J[:, :, 0] = (Yb[L:2 * L] - phi) / scale[live] / delta
-        J[:, :, 1] = (Yb[2 * L:] - phi) / scale[live] / delta
-        eig = np.abs(np.linalg.eigvals(J)).max(axis=1)
-        rad[live] = eig
-        A = J - np.eye(2)[None]
+        if full.size:
+            pos = np.searchsorted(live, full)  # live is sorted
+            base = phi[pos]
+            J[full, :, 0] = (Yb[L:L + full.size] - base) / scale[full] / SHOOT_DELTA
+            J[full, :, 1] = (Yb[L + full.size:] - base) / scale[full] / SHOOT_DELTA
+            rad[full] = np.abs(np.linalg.eigvals(J[full])).max(axis=1)
+            good[pos] &= (status[L:L + full.size] == OK) & (status[L + full.size:] == OK)
+        A = J[live] - np.eye(2)[None]
         det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
         good &= np.abs(det) > 1e-12
         dz = np.empty((L, 2))
         safe = np.where(good, det, 1.0)
         dz[:, 0] = -(A[:, 1, 1] * F[:, 0] - A[:, 0, 1] * F[:, 1]) / safe
         dz[:, 1] = -(-A[:, 1, 0] * F[:, 0] + A[:, 0, 0] * F[:, 1]) / safe
-        res = np.abs(F).max(axis=1)
-        done = good & (res < SHOOT_RESIDUAL)
+        res[live] = np.abs(F).max(axis=1)
+        done = good & (res[live] < SHOOT_RESIDUAL)
         ok[live[done]] = True
         step = ~done & good
         y[live[step]] += dz[step] * scale[live[step]]

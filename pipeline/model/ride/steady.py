@@ -15,10 +15,8 @@ at phase 0), of orbit length k = 1..8 forcing periods:
   trajectory has come near a k-periodic state and contracts towards it,
   Newton's method on the k-period map finds that fixed point;
 - *early assignment* (``early_assignment=True`` and rows grouped by condition,
-  MODEL.md section 6.1): a start whose phase-0 state comes within
-  :data:`ASSIGN_TOL` of an orbit already found for the same condition, closer
-  than a round before, is assigned to it; a start whose periodic state agrees
-  with a known orbit's to :data:`SAME_ORBIT_TOL` takes that orbit's window.
+  MODEL.md section 6.1, :mod:`.assignment`): a start that comes near an orbit
+  already found for the same condition is assigned to it.
 
 The reported figures are taken over a window of ``window_orbits`` whole orbits
 integrated from the periodic state, and that window must itself repeat with
@@ -37,94 +35,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .assignment import assign_approaching, assign_converged
 from .cases import Cases, build_cases
-from .columns import C_AMP, C_OMEGA, N_STATS, S_MEANSQ, S_PEAKACC, S_PEN, S_SIDE, S_STOPF, S_WMAX, S_WMIN
+from .columns import C_AMP, C_OMEGA, N_STATS, S_MEANSQ
 from .forces import ISU
+from .history import History, figures, orbit_check
 from .integrator import Integrator
 from .results import INVALID_DESIGN, NO_PERIODIC, OK, RESULT_FIELDS, STATUS_MESSAGES, RideResult, RideSettings
 from .shooting import minimal_period, shoot
 
 NONPERIODIC_PERIODS = 20  # Forcing periods a non-periodic steady state is read over (MODEL.md section 6.1).
-SAME_ORBIT_TOL = 1e-3  # Scaled distance of phase-0 states on one orbit (MODEL.md section 6.1).
-ASSIGN_TOL = 1e-2  # Scaled distance from a known stable orbit at which a start is assigned to it.
 SHOOT_RETRY_GAIN = 4.0  # A rejected row shoots again once this many times nearer to a k-periodic state ...
-ASSIGN_MULTIPLIER = 0.9  # Largest Floquet multiplier [-] of a known orbit a start may be assigned to on approach.
 RECORD_STEP = 1e-3  # Largest step of a recorded steady-state history [s].
 ROUND_GROWTH = 16  # A run of c periods advances c // ROUND_GROWTH periods per round ...
 MAX_ROUND = 8  # ... at most this many.
-
-
-class _History:
-    """Ring buffer of each simulation's last phase-0 states and per-period statistics.
-
-    Entry j is the state after period j (entry 0 the start), with the
-    statistics of period j; ``count`` is the number of periods run.
-    """
-
-    def __init__(self, y0, depth):
-        m = len(y0)
-        self.depth = depth
-        self.S = np.zeros((m, depth, 2))
-        self.S[:, 0] = y0
-        self.stats = np.zeros((m, depth, N_STATS))
-        self.count = np.zeros(m, dtype=np.int64)
-
-    def push(self, idx, Yend, stats, nper):
-        for j in range(int(nper.max(initial=0))):
-            has = nper > j
-            rows = idx[has]
-            pos = (self.count[rows] + 1 + j) % self.depth
-            self.S[rows, pos] = Yend[has, j]
-            self.stats[rows, pos] = stats[has, j]
-        self.count[idx] += nper
-
-    def states(self, idx, j):
-        """States after periods j (shape (len(idx), ...) of absolute period numbers)."""
-        return self.S[idx.reshape((-1,) + (1,) * (j.ndim - 1)), j % self.depth]
-
-    def rms(self, idx, j):
-        """Per-period RMS of periods j."""
-        return np.sqrt(self.stats[idx.reshape((-1,) + (1,) * (j.ndim - 1)), j % self.depth, S_MEANSQ])
-
-
-def _orbit_check(hist, idx, P, k, settings):
-    """Convergence test of orbit length k for rows idx.
-
-    Returns (converged, near, e_now): converged by the forward criterion;
-    near means the trajectory contracts towards a k-periodic state within the
-    shooting trigger; e_now the scaled k-periodic residual.
-    """
-    c = hist.count[idx]
-    enough = c >= max(settings.min_periods, 3 * k)
-    cc = np.where(enough, c, 3 * k)
-    a = cc[:, None] - np.arange(k)[None, :]
-    scale_x = P[idx, C_AMP][:, None]
-    scale_v = (P[idx, C_AMP] * P[idx, C_OMEGA])[:, None]
-
-    def res(j):
-        d = hist.states(idx, j) - hist.states(idx, j - k)
-        return np.maximum(np.abs(d[..., 0]) / scale_x, np.abs(d[..., 1]) / scale_v).max(axis=1)
-
-    e_now = res(a)
-    e_prev = res(a - k)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rho = np.where(e_prev > 0, e_now / e_prev, 0.0)
-        remaining = np.where(rho < 1.0, e_now * (1.0 + rho / (1.0 - rho)), np.inf)
-    tiny = e_now < 1e-12
-    rms_now = hist.rms(idx, a)
-    rms_prev = hist.rms(idx, a - k)
-    rms_ok = (np.abs(rms_now - rms_prev) <= settings.rms_rtol * np.maximum(rms_now, 1e-9)).all(axis=1)
-    converged = enough & rms_ok & ((remaining <= settings.state_tol) | tiny)
-    near = enough & (e_now < settings.shooting_trigger) & ((rho < 0.95) | (e_now < 1e-3))
-    return converged, near, e_now
-
-
-def _figures(s):
-    """RESULT_FIELDS over a block of per-period statistics, shape (periods, N_STATS)."""
-    return {"rms_acceleration": np.sqrt(s[:, S_MEANSQ].mean()), "peak_acceleration": s[:, S_PEAKACC].max(),
-            "max_side_force": s[:, S_SIDE].max(), "travel_min": s[:, S_WMIN].min(),
-            "travel_max": s[:, S_WMAX].max(), "stop_penetration": s[:, S_PEN].max(),
-            "stop_force_peak": s[:, S_STOPF].max()}
 
 
 @dataclass
@@ -134,11 +58,12 @@ class _Run:
     cases: Cases
     integrator: Integrator
     nsteps: np.ndarray  # RK4 steps per period
-    nsub: np.ndarray  # substeps of a step across a kink or on a stiff piece of the force law
+    nsub: np.ndarray  # substeps of a step across a kink or on a fine piece of the force law
+    nstiff: np.ndarray  # substeps of a step on a stiff piece
     period: np.ndarray  # forcing period [s]
     maxp: np.ndarray  # cap on the periods integrated before the window
     groups: np.ndarray  # condition of each row for early assignment (None: none)
-    hist: _History
+    hist: History
     status: np.ndarray  # status code
     converged_k: np.ndarray  # orbit length found (0: not yet)
     method: np.ndarray  # "forward", "shooting", "assigned" or "non_periodic"
@@ -160,8 +85,9 @@ class _Run:
         nan = lambda *shape: np.full((m,) + shape, np.nan)
         return cls(cases=cases, integrator=integrator, nsteps=settings.steps_per_period(cases.frequency),
                    nsub=settings.substeps_per_step(cases.frequency),
+                   nstiff=settings.substeps_per_step(cases.frequency, settings.stiff_step),
                    period=period, maxp=maxp, groups=groups,
-                   hist=_History(y0, max(NONPERIODIC_PERIODS, 3 * settings.max_orbit) + 2),
+                   hist=History(y0, max(NONPERIODIC_PERIODS, 3 * settings.max_orbit) + 2),
                    status=np.where(cases.status == "ok", OK, INVALID_DESIGN).astype(np.int64),
                    converged_k=np.zeros(m, dtype=np.int64), method=np.full(m, "", dtype=object),
                    done=np.zeros(m, dtype=bool), Y=np.array(y0, dtype=float),
@@ -175,7 +101,8 @@ class _Run:
         Yend = np.zeros((rows.size, int(nper.max()), 2))
         st = self.status[rows].copy()
         Yr = self.Y[rows].copy()
-        self.integrator.advance(Yr, self.cases.P[rows], nper, self.nsteps[rows], self.nsub[rows], self.cases.tables, stats,
+        self.integrator.advance(Yr, self.cases.P[rows], nper, self.nsteps[rows], self.nsub[rows],
+                                self.nstiff[rows], self.cases.tables, stats,
                                 Yend, st)
         self.status[rows] = st
         self.Y[rows] = Yr
@@ -199,59 +126,6 @@ class _Run:
         self.done[rows] = True
 
 
-def _nearest_orbit(run, rows, y, max_multiplier=np.inf):
-    """Scaled distance of states y (one per row) from the nearest orbit known in its group, and that orbit's row.
-
-    Only orbits whose largest Floquet multiplier is known and at most
-    ``max_multiplier`` count, if that is finite.
-    """
-    dist = np.full(rows.size, np.inf)
-    rep = np.full(rows.size, -1)
-    known = run.done & (run.converged_k > 0) & (run.method != "assigned")
-    if np.isfinite(max_multiplier):
-        with np.errstate(invalid="ignore"):
-            known &= run.multiplier <= max_multiplier
-    known = np.flatnonzero(known)
-    if known.size == 0 or rows.size == 0:
-        return dist, rep
-    pr, pk = np.nonzero(run.groups[rows][:, None] == run.groups[known][None, :])
-    if pr.size == 0:
-        return dist, rep
-    d = np.abs(y[pr][:, None, :] - run.orbit_states[known[pk]]) / run.scale(rows[pr])[:, None, :]
-    d = np.nanmin(d.max(axis=2), axis=1)  # nearest of the orbit's k phase-0 states
-    order = np.lexsort((d, pr))  # per row, nearest first
-    first = order[np.r_[True, pr[order][1:] != pr[order][:-1]]]
-    dist[pr[first]] = d[first]
-    rep[pr[first]] = known[pk[first]]
-    return dist, rep
-
-
-def _assign_approaching(run, rows):
-    """Assign the unconverged ``rows`` that approach a known orbit of their condition; returns the others.
-
-    Only well-contracting orbits (largest Floquet multiplier at most
-    :data:`ASSIGN_MULTIPLIER`) take starts on approach: near a bifurcation an
-    orbit has neighbours closer than :data:`ASSIGN_TOL`.
-    """
-    if run.groups is None or rows.size == 0:
-        return rows
-    dist, rep = _nearest_orbit(run, rows, run.Y[rows], ASSIGN_MULTIPLIER)
-    close = (dist < ASSIGN_TOL) & (dist < run.approach[rows])
-    run.approach[rows] = np.where(dist < ASSIGN_TOL, dist, np.inf)
-    run.take_orbit(rows[close], rep[close])
-    return rows[~close]
-
-
-def _assign_converged(run, rows):
-    """Rows whose periodic state lies on a known orbit of their condition take its window; returns the others."""
-    if run.groups is None or rows.size == 0:
-        return rows
-    dist, rep = _nearest_orbit(run, rows, run.Y[rows])
-    same = dist <= SAME_ORBIT_TOL
-    run.take_orbit(rows[same], rep[same])
-    return rows[~same]
-
-
 def _check_orbits(run, alive, settings):
     """Mark the rows ``alive`` converged forward where an orbit length passes.
 
@@ -264,7 +138,7 @@ def _check_orbits(run, alive, settings):
     for k in range(1, settings.max_orbit + 1):
         if pending.size == 0:
             break
-        conv, near, e_now = _orbit_check(run.hist, pending, run.cases.P, k, settings)
+        conv, near, e_now = orbit_check(run.hist, pending, run.cases.P, k, settings)
         run.converged_k[pending[conv]] = k
         run.method[pending[conv]] = "forward"
         first = near & ~conv & (near_k[pending] == 0)
@@ -285,7 +159,7 @@ def _shoot_pending(run, pending, near_k, near_e, retry):
     cand = pending[(near_k[pending] > 0) & again]
     if cand.size == 0:
         return
-    ycand, ok, rad = shoot(run.Y[cand], run.cases.P[cand], near_k[cand], run.nsteps[cand], run.nsub[cand],
+    ycand, ok, rad = shoot(run.Y[cand], run.cases.P[cand], near_k[cand], run.nsteps[cand], run.nsub[cand], run.nstiff[cand],
                            run.cases.tables, run.integrator)
     acc = cand[ok]
     run.Y[acc] = ycand[ok]
@@ -324,7 +198,7 @@ def _window(run, rows, settings, retry):
         run.periodic_state[i] = y_start[r]
         run.orbit_states[i, 0] = y_start[r]
         run.orbit_states[i, 1:k] = Yend[r, :k - 1]
-        for name, value in _figures(s).items():
+        for name, value in figures(s).items():
             run.fig[name][i] = value
         run.done[i] = True
 
@@ -344,12 +218,12 @@ def _settle(run, settings):
         alive = active[okrows]
         run.hist.push(alive, Yend[okrows], stats[okrows], nper[okrows])
         pending, near_k, near_e = _check_orbits(run, alive, settings)
-        pending = _assign_approaching(run, pending)
+        pending = assign_approaching(run, pending)
         if settings.shooting and pending.size:
             _shoot_pending(run, pending, near_k, near_e, retry)
         fresh = alive[(run.converged_k[alive] > 0) & ~run.done[alive]]
         run.settle[fresh] = run.hist.count[fresh] * run.period[fresh]
-        fresh = _assign_converged(run, fresh)
+        fresh = assign_converged(run, fresh)
         if fresh.size:
             _window(run, fresh, settings, retry)
 
@@ -365,7 +239,7 @@ def _read_nonperiodic(run, msg):
                       f"a non-periodic one over {NONPERIODIC_PERIODS} periods")
             continue
         last = np.arange(c - NONPERIODIC_PERIODS + 1, c + 1) % run.hist.depth
-        for name, value in _figures(run.hist.stats[i, last]).items():
+        for name, value in figures(run.hist.stats[i, last]).items():
             run.fig[name][i] = value
         run.periodic_state[i] = run.hist.S[i, (c - NONPERIODIC_PERIODS) % run.hist.depth]
         run.converged_k[i] = 0
@@ -494,7 +368,8 @@ def steady_trajectory(design, temperature_C, frequency, amplitude, params, eos="
     rec = dataclasses.replace(settings, max_step=min(record_step, settings.max_step))
     nsteps = int(rec.steps_per_period(cases.frequency)[0])
     arr, code = ISU.trajectory(res.periodic_state[0], cases.P[0], nsteps, nper,
-                               int(rec.substeps_per_step(cases.frequency)[0]), cases.tables)
+                               int(rec.substeps_per_step(cases.frequency)[0]),
+                               int(rec.substeps_per_step(cases.frequency, rec.stiff_step)[0]), cases.tables)
     names = ("t", "x_s", "v_s", "w", "acc", "side_force", "spring_force", "damper_force", "motion_ratio")
     out["history"] = {n: arr[:, i] for i, n in enumerate(names)}
     return out
