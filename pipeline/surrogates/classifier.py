@@ -7,15 +7,19 @@ with the input space, the degree and the regularisation chosen together by
 inner stratified cross-validation on the Brier score: the mean squared error
 of the probability, which is what the probability-weighted mixture of
 :mod:`pipeline.surrogates.regime` pays (its error at a jump of height h is h
-times the probability's). On the paper sample this family made fewer
-cross-validated mistakes than a Gaussian-process classifier, an RBF SVM, a
-random forest or gradient boosting, and it fits in milliseconds.
+times the probability's). On the paper sample, from rest, it made fewer
+cross-validated mistakes at 1 Hz than a Gaussian-process classifier, an RBF
+SVM or a random forest (51 of 912 against 57-82). On the worst orbits a
+Gaussian-process classifier made fewer at 2 Hz (19 of 304 against 26) but
+its probabilities gave the composed f1 a lower CV R^2 (0.931 against 0.955),
+at ~1 s per fit against a few milliseconds. At 1 Hz on the worst orbits the
+choice is a plane in the log inputs (inner-CV Brier skill 0.96-0.99).
 """
 from __future__ import annotations
 
 import numpy as np
 
-CLASSIFIER_SPACES = ("log",)  # inputs of the classifier: log-scaled or scaled to the unit cube
+CLASSIFIER_SPACES = ("log", "unit")  # inputs of the classifier: log-scaled or scaled to the unit cube
 CLASSIFIER_DEGREES = (1, 2)  # polynomial features: a plane, or a quadric (21 terms in five inputs)
 CLASSIFIER_CS = (1.0, 10.0, 100.0, 1000.0)  # inverse regularisations tried by the inner CV
 CLASSIFIER_CV_FOLDS = 5  # inner stratified folds choosing the regularisation

@@ -75,6 +75,7 @@ from .classifier import RegimeClassifier
 from .gp import GPSurrogate
 
 REGIME_MIN_DESIGNS = 10  # fewest training designs of a regime for a classifier and a model of its own
+REGIME_MIN_REFIT = 3  # ... in a refit that keeps a split fit's hyperparameters (a CV fold of a small sample)
 COMPOSE_CHECK_RTOL = 1e-6  # the composition of the training values must reproduce the training response
 SIMILAR_CORRELATION = 0.9  # a condition correlating this well with an earlier one shares its kernel hyperparameters
 JACOBIAN_STEP = 1e-6  # relative step of the finite-difference Jacobian of a composition (predict_std)
@@ -164,7 +165,8 @@ class _RegimeModel:
 
     def fit(self, X, y, labels, start=None, mode="search"):
         counts = [len(y), 0] if labels is None else [int((~labels).sum()), int(labels.sum())]
-        can_split = labels is not None and min(counts) >= REGIME_MIN_DESIGNS
+        keeps = start is not None and start["two"] and mode != "search"  # a refit of a fit that split
+        can_split = labels is not None and min(counts) >= (REGIME_MIN_REFIT if keeps else REGIME_MIN_DESIGNS)
         if start is not None and (mode == "search" or (start["two"] and not can_split)):
             start = None  # a fit from scratch, or the regimes changed: nothing to reuse
         self.classifier, self.unsplit = None, None

@@ -2,8 +2,11 @@
 
 The references are functions with known values: a smooth function of the five
 design variables (the surrogates must predict it on points they did not see),
-an exact quadratic (the response surface must reproduce it to rounding), and a
-synthetic responses table whose failed rows carry NaN and must be left out.
+an exact quadratic (the response surface must reproduce it to rounding), a
+smooth function plus a jump across a known boundary (the regime classifier
+and the Kriging per regime), and a synthetic responses table whose failed rows
+carry NaN and must be left out. The composed metamodels and the fit stage's
+regime-aware parts are tested in test_fit.py.
 """
 import io
 
