@@ -118,7 +118,7 @@ GRAPH: tuple[Node, ...] = (
          params=("refine.max_rounds", "refine.batch_size", "refine.boundary_designs", "refine.max_designs",
                  "refine.tol_f1", "refine.tol_f2", "refine.hv_share", "refine.uncertain_band", "refine.seed",
                  "verify.verify_front", "verify.front_points"),  # n_jobs: same results; verify.*: the designs it counts
-         code=("stages/refine.py",), resources=("round_stores",)),
+         code=("stages/refine.py", "stages/audit.py"), resources=("round_stores",)),
     Node("sensitivity", "pipeline.stages.sensitivity:run",
          inputs=("metamodels",), outputs=("sobol.csv",),  # the final (refined) metamodels
          params=("sensitivity",), code=("stages/sensitivity.py",)),

@@ -44,12 +44,11 @@ import pandas as pd
 
 from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, INTEGER_VARIABLES, PAPER_OPTIMUM_DESIGN
 from ..model.study import OBJECTIVES, crank_length_of, evaluate_designs
+from .audit import REFERENCE_FACTOR, hypervolume  # one hypervolume and one reference rule for refine and audit
 from .fit import Metamodels, refit
 from .optimize import front_rows, non_dominated, optimize_models, spread_indices
 from .simulate import simulate, study_frames
 
-#: Reference point of the hypervolume: this factor times the baseline's full-model objectives.
-REFERENCE_FACTOR = 1.1
 #: Designs per worker call of the round's simulations (a round is small: one or two designs per call).
 INFILL_CHUNK = 2
 #: Two designs closer than this (max over the variables, in bound-widths) are the same design.
@@ -221,16 +220,6 @@ def verified_front(table):
     return ok[non_dominated(F[ok])]
 
 
-def hypervolume(F, ref):
-    """Hypervolume (minimisation) of the points F (k, n_obj) up to the reference point ``ref``."""
-    from pymoo.indicators.hv import HV
-
-    F = np.atleast_2d(np.asarray(F, float))
-    ref = np.asarray(ref, float)
-    if not np.all(np.isfinite(ref)):
-        return float("nan")
-    F = F[np.all(F < ref, axis=1)] if len(F) else F
-    return float(HV(ref_point=ref)(F)) if len(F) else 0.0
 
 
 def _front_hv(table, ref):
