@@ -135,6 +135,7 @@ def main():
 
     # Warm up: load the cached kernel in this process and the workers.
     quick = dataclasses.replace(ctx.ride, max_time=2.0, start_max_time=2.0)
+    run_batch(X[:1], ctx.study, ctx.params, ctx.eos, quick)
     Parallel(n_jobs=args.jobs)(delayed(run_batch)(X[i:i + 1], ctx.study, ctx.params, ctx.eos, quick)
                                for i in range(args.jobs))
 
@@ -174,8 +175,11 @@ def main():
           f"the compiled simulator {t_ours:.2f} s for the same")
     print(f"per-process ratio, from rest: {per_ref / (t_ours / n_sub):7.0f} x (per simulation, same subset); "
           f"over the whole from_rest run: {per_ref / (cpu_rest / (len(X) * nc)):7.0f} x")
+    n_worst = len(X) * nc * n_starts
     print(f"projected solve_ivp loop: {per_ref * len(X) * nc:7.0f} s CPU for the from_rest work "
-          f"({per_ref * len(X) * nc / wall_rest:.0f} x the parallel compiled run's wall time)")
+          f"({per_ref * len(X) * nc / wall_rest:.0f} x the parallel compiled run's wall time); at least "
+          f"{per_ref * n_worst:7.0f} s CPU for the worst reading's starts (a start-from-rest's cost each; "
+          f"per-process ratio at least {per_ref * n_worst / cpu_worst:.0f} x)")
     if rel.size:
         print(f"largest RMS difference to solve_ivp: {rel.max():.2e} relative ({rel.size} simulations)")
 

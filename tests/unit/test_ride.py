@@ -188,6 +188,7 @@ def test_study_figures_of_model_md_from_rest():
     assert r.f2 == pytest.approx([5429, 4905], abs=2)
     assert r.L2[0] == pytest.approx(0.12991, abs=1e-5)
     assert not r.feasible[0]  # L2 just under 0.13 m
+    assert r.violations(0) == ["L2 = 0.12991 m outside 0.13..0.19 m"] and r.feasible[1] and r.violations(1) == []
     assert r.rms.max(axis=1)[0] < 2.4
     opt_1hz = r.rides.stop_penetration.reshape(2, 9)[1, [0, 3, 6]]
     assert np.all((opt_1hz > 0.014) & (opt_1hz < 0.016))  # rides the rebound stop at 1 Hz

@@ -91,12 +91,13 @@ def isu_law(sn, cs, xs, vs, p, tab_lnp):
     F_c = _damper.damper_force_scalar(G * wd, p[C_CCOMP], p[C_CREB])  # Eq. 31 at the piston velocity G w'
     F_P = F_k + F_c
     F_cs, F_w = _linkage.side_and_wheel_force(F_P, G, tan3, p[C_MU])  # Eqs. 19-20, 30, 33
+    if p[C_LRE] <= w <= p[C_LJA]:  # between the stops the stop law is zero: not evaluated (half the law's cost)
+        acc = F_w * p[C_IMS] - p[C_G]  # Eq. 35
+        # The piece of the law and the substeps it needs (integrator): between the stops the damper's stroke ...
+        return acc, F_cs, w, F_k, F_c, G, 0.0, OK, (STROKE_COMPRESSION if wd > 0.0 else STROKE_REBOUND), SMOOTH
     F_stop = _linkage.stop_force(w, wd, p[C_LJA], p[C_LRE], p[C_KSTOP], p[C_CSTOP], p[C_DSTOP])  # MODEL.md 6
     acc = (F_w + F_stop) * p[C_IMS] - p[C_G]  # Eq. 35
-    # The piece of the law and the substeps it needs (integrator): on a stop its piece, else the damper's stroke.
-    stop = _linkage.stop_regime(w, F_stop, p[C_LJA], p[C_LRE], p[C_DSTOP])
-    if stop == _linkage.STOP_FREE:
-        return acc, F_cs, w, F_k, F_c, G, F_stop, OK, (STROKE_COMPRESSION if wd > 0.0 else STROKE_REBOUND), SMOOTH
+    stop = _linkage.stop_regime(w, F_stop, p[C_LJA], p[C_LRE], p[C_DSTOP])  # ... on a stop, its piece
     return acc, F_cs, w, F_k, F_c, G, F_stop, OK, -stop, STOP_REFINEMENT[stop]
 
 

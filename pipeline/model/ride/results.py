@@ -127,11 +127,12 @@ class RideSettings:
     early_assignment : bool
         Let a start that comes near an orbit already found for its condition
         stop and be assigned to it (:mod:`.assignment`). Off by default: it
-        saves about 7 % of the worst reading's work, and on 200 of the
-        paper's sample designs it changed the ending of 4 starts of 120,000
-        (chaotic starts passing within reach of a calm orbit, which without
-        it stay non-periodic to their cap); on the tests' designs the orbits
-        and basin shares are the same.
+        saves about 7 % of the worst reading's work, and on the first 200
+        designs of the paper's sample it changed the orbits or basin shares
+        of 2 of the 1,800 conditions (chaotic starts near a period-doubling
+        cascade, assigned to a period-8 orbit they pass near, which without
+        it stay non-periodic to their cap or find its neighbour); on the
+        tests' designs the orbits and basin shares are the same.
     """
 
     max_step: float = 1e-2
