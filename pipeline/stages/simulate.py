@@ -49,7 +49,7 @@ def _orbit_rows(result, sample_ids):
 
 def _failed_rows(result, sample_ids):
     """One ``simulations.parquet`` row per condition whose every start failed (orbit_id -1, no figures)."""
-    n, nc = len(result.designs), len(result.conditions)
+    nc = len(result.conditions)
     r = result.rides
     k = np.flatnonzero(r.status != "ok")
     i, j = k // nc, k % nc
@@ -163,7 +163,7 @@ def simulate(samples, section, ctx, store):
     -------
     (simulations, responses) : DataFrames
     """
-    from joblib import Parallel, delayed, parallel_config
+    from joblib import delayed
 
     batches = make_batches(samples, section.batch_size)
     done = store.done()
