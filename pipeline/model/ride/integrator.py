@@ -10,7 +10,11 @@ is on and how finely that piece must be stepped (``stiff``: :data:`SMOOTH`,
 strokes between the stops (smooth), the stop past its damping ramp (stiff:
 1e7 N/m under 3000 kg), the damping ramp (fine: the force grows over 1 mm)
 and the clamp (smooth). A step whose RK4 stages see more than one piece
-straddles a kink of the right-hand side, where RK4 loses its order: it is
+straddles a kink of the right-hand side, where RK4 loses its order. Pieces
+with regime codes >= 0 meet with a continuous slope (the ISU's two strokes:
+F_c = c v|v| changes only its coefficient, a jump of the second derivative
+at v = 0), so a step across them is redone in ``nstiff`` substeps; a step
+across any other change of piece (a stop's contact: regime codes < 0) is
 redone in ``nsub`` equal substeps, as is a step that touches a fine piece; a
 step that touches a stiff piece is redone in ``nstiff`` substeps, and one
 whose trial stages leave the model's reach in at least :data:`SUBSTEPS`. A
@@ -124,6 +128,19 @@ MAIN_STEP, SUBSTEP = 0.0, 1.0  # spacing codes
 
 
 @register_jitable
+def _across_pieces(r0, r1, need):
+    """Refinement of a step whose stages see the pieces r0 and r1 (r0 != r1; ``need``: its pieces' own).
+
+    Two pieces with codes >= 0 meet with a continuous slope: stiff substeps
+    suffice (for the ISU's strokes as accurate as fine ones, at a quarter of
+    the work: benchmarks/step_size.py); any other change of piece needs the fine ones.
+    """
+    if r0 >= 0 and r1 >= 0:
+        return max(need, STIFF)
+    return FINE
+
+
+@register_jitable
 def _refined_peak(y0, y1, y2):
     """Largest value of the parabola through (-1, y0), (0, y1), (1, y2) when y1 is the middle maximum, else y1."""
     curv = 2.0 * y1 - y0 - y2
@@ -183,6 +200,34 @@ def _phase_table(N):
     return ph
 
 
+@register_jitable
+def _phase_tables(nsteps):
+    """The phase table of every distinct step count of ``nsteps``: (tables, slot of each row).
+
+    A batch mixes frequencies row by row; tabulating each count once spares
+    the sines and cosines of a table per row and call.
+    """
+    n = nsteps.shape[0]
+    counts = np.zeros(max(n, 1), dtype=np.int64)
+    slot = np.zeros(n, dtype=np.int64)
+    nu = 0
+    for i in range(n):
+        u = 0
+        while u < nu and counts[u] != nsteps[i]:
+            u += 1
+        if u == nu:
+            counts[nu] = nsteps[i]
+            nu += 1
+        slot[i] = u
+    longest = 1
+    for u in range(nu):
+        longest = max(longest, counts[u])
+    tables = np.zeros((max(nu, 1), 2 * longest + 1, 2))
+    for u in range(nu):
+        tables[u, :2 * counts[u] + 1] = _phase_table(counts[u])
+    return tables, slot
+
+
 # -- templates: compiled per force law by Integrator, never called as Python --------------
 # ``forces``, ``_rk4`` and ``_step`` are bound in each copy's namespace.
 
@@ -191,9 +236,9 @@ def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tab_lnp):
 
     (snh, csh) is the road's phase half a step on, (sn1, cs1) a step on.
     Returns (xs, vs, code, need, sq): code != 0 if a trial stage left the
-    reach; need the refinement the step needs (:data:`FINE` when a stage is
-    on another piece than the start, else the largest ``stiff`` of its
-    stages); sq the step's integral of x_s''^2 by the RK4 weights [m^2/s^3].
+    reach; need the refinement the step needs (the largest ``stiff`` of its
+    stages, raised by :func:`_across_pieces` when a stage is on another piece
+    than the start); sq the step's integral of x_s''^2 by the RK4 weights [m^2/s^3].
     """
     a1 = f0[F_ACC]
     h2 = 0.5 * dt
@@ -213,19 +258,19 @@ def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tab_lnp):
     vn = vs + dt / 6.0 * (a1 + 2.0 * s2[F_ACC] + 2.0 * s3[F_ACC] + s4[F_ACC])
     sq = dt / 6.0 * (a1 * a1 + 2.0 * s2[F_ACC] ** 2 + 2.0 * s3[F_ACC] ** 2 + s4[F_ACC] ** 2)
     r = f0[F_REGIME]
+    need = max(f0[F_STIFF], s2[F_STIFF], s3[F_STIFF], s4[F_STIFF])
     if s2[F_REGIME] != r or s3[F_REGIME] != r or s4[F_REGIME] != r:
-        need = FINE
-    else:
-        need = max(f0[F_STIFF], s2[F_STIFF], s3[F_STIFF], s4[F_STIFF])
+        need = _across_pieces(r, min(s2[F_REGIME], s3[F_REGIME], s4[F_REGIME]), need)
     return xn, vn, OK, need, sq
 
 
 def _step(s, xs, vs, dt, f0, ph, nsub, nstiff, p, tab_lnp, st):
     """Step s of a period (dt, phase table ph) from (xs, vs) with forces f0; every end sample goes into ``st``.
 
-    The step is redone in ``nsub`` substeps when it straddles a change of
-    regime or touches a piece that needs fine substeps, in ``nstiff`` when it
-    touches a stiff piece, and in at least :data:`SUBSTEPS` when a trial
+    The step is redone in ``nsub`` substeps when it straddles a sharp change
+    of regime or touches a piece that needs fine substeps, in ``nstiff`` when
+    it touches a stiff piece or straddles a change between pieces that meet
+    with a continuous slope (:func:`_across_pieces`), and in at least :data:`SUBSTEPS` when a trial
     stage leaves the model's reach. Returns (xs, vs, code, f): code != 0 only when
     the trajectory itself (a substep's end) or a substep's trial stages leave
     the reach; f the forces at the end.
@@ -236,7 +281,9 @@ def _step(s, xs, vs, dt, f0, ph, nsub, nstiff, p, tab_lnp, st):
         f1 = forces(ph[2 * s + 2, 0], ph[2 * s + 2, 1], xn, vn, p, tab_lnp)  # noqa: F821
         if f1[F_CODE] != OK:
             return xn, vn, f1[F_CODE], f1
-        need = FINE if f1[F_REGIME] != f0[F_REGIME] else max(need, f1[F_STIFF])
+        need = max(need, f1[F_STIFF])
+        if f1[F_REGIME] != f0[F_REGIME]:
+            need = _across_pieces(f0[F_REGIME], f1[F_REGIME], need)
         m = nsub if need == FINE else (nstiff if need == STIFF else 1)
         if m <= 1:
             st[R_SQ] += sq
@@ -300,7 +347,7 @@ def _advance(Y, P, nper, nsteps, nsub, nstiff, tab_lnp, stats, Yend, status):
     """
     n = Y.shape[0]
     st = np.empty(N_RUN)
-    ph = _phase_table(1)
+    phases, slot = _phase_tables(nsteps)
     for i in range(n):
         if nper[i] == 0 or status[i] != OK:
             continue
@@ -308,8 +355,7 @@ def _advance(Y, P, nper, nsteps, nsub, nstiff, tab_lnp, stats, Yend, status):
         N = nsteps[i]
         m = nsub[i]
         ms = nstiff[i]
-        if ph.shape[0] != 2 * N + 1:
-            ph = _phase_table(N)
+        ph = phases[slot[i]]
         dt = 2.0 * np.pi / p[C_OMEGA] / N
         xs = Y[i, 0]
         vs = Y[i, 1]

@@ -74,10 +74,13 @@ class RideSettings:
     reference). RK4 at the old 1 ms (at least 200 steps per period) was far
     more accurate than needed away from the stops and not accurate enough on
     them (RMS up to 3e-3 off: the damping ramp acts over 1 mm of travel).
-    Now the steps that touch the ramp or straddle a kink of the law are
+    Now the steps that touch the ramp or straddle a stop's contact are
     taken in substeps of at most ``contact_step`` = 0.5 ms (0.75 ms exceeds
-    1e-4), those on a stop past its ramp in substeps of at most
-    ``stiff_step`` = 2.5 ms (5 ms: side force 1.3e-3), and the step is the
+    1e-4), those on a stop past its ramp or across a reversal of the
+    damper's stroke (F_c = c v|v| changes its coefficient there) in
+    substeps of at most ``stiff_step`` = 2.5 ms (5 ms on the stop: side
+    force 1.3e-3; at a reversal 2.5 ms is as accurate as 0.5 ms, unrefined
+    the peaks err 1.7e-3), and the step is the
     largest that keeps every RMS within 1e-4 of the reference: 10 ms (RMS
     within 6e-5, peak acceleration 7e-4, side force 3e-4; 12 ms exceeds
     1e-4). The window is 2 orbits: its figures agree with 5 orbits' to
@@ -110,10 +113,11 @@ class RideSettings:
         Periods integrated before any convergence check.
     contact_step : float
         Largest substep [s] of an RK4 step that touches a stop's damping ramp
-        or straddles a kink of the law (:mod:`.integrator`); a value of at
+        or straddles a stop's contact (:mod:`.integrator`); a value of at
         least the step turns this refinement off.
     stiff_step : float
-        Largest substep [s] of an RK4 step that touches a stop past its ramp.
+        Largest substep [s] of an RK4 step that touches a stop past its ramp
+        or straddles a reversal of the damper's stroke.
     start_travel : tuple of float
         Wheel travel of the starts at phase 0 (MODEL.md section 6.1), as
         fractions of the travel to the stop on that side, in -1..1: -1 is full
