@@ -319,3 +319,54 @@ def test_crank_slider_matches_geometry_state():
                 assert r1 == pytest.approx(st["r1"][i], rel=1e-12)
                 assert tan3 == pytest.approx(np.tan(st["theta3"][i]), rel=1e-9, abs=1e-12)
                 assert G == pytest.approx(st["G"][i], rel=1e-9)
+
+
+def _history_of(states, meansq):
+    """A History holding the phase-0 states ``states`` (entry 0 the start) and per-period mean squares."""
+    from pipeline.model.ride.columns import N_STATS, S_MEANSQ
+    from pipeline.model.ride.history import History
+
+    n = len(states) - 1
+    hist = History(states[:1], 40)
+    stats = np.zeros((1, n, N_STATS))
+    stats[0, :, S_MEANSQ] = meansq
+    hist.push(np.array([0]), states[None, 1:], stats, np.array([n]))
+    return hist
+
+
+def test_orbit_checks_follow_the_extrapolated_distance_of_a_geometric_approach():
+    """Y_j = Y* + rho^j d: the remaining distance is rho^(c-1) |d| (scaled); converged once it is <= state_tol."""
+    from pipeline.model.ride.history import orbit_checks
+
+    settings = RideSettings()
+    cases = ride.build_cases(*[[BASELINE_DESIGN[k]] for k in ("L1", "L3", "Dz", "Dd", "n")], [20.0], [1.0], [0.05],
+                             sun2025())
+    P = cases.P
+    scale = np.array([0.05, 0.05 * 2 * np.pi])
+    rho, d = 0.5, np.array([0.3, -0.2])  # scaled offset: |d| = 0.3
+    for c in (12, 20, 22):
+        j = np.arange(c + 1)
+        states = (np.array([-0.01, 0.02]) + (rho ** j)[:, None] * d) * scale
+        conv_k, near_k, near_e = orbit_checks(_history_of(states, 1.0), np.array([0]), P, settings)
+        remaining = rho ** (c - 1) * 0.3
+        assert conv_k[0] == (1 if remaining <= settings.state_tol else 0), c
+        if conv_k[0] == 0:  # near: the residual rho^(c-1) (1 - rho) 0.3 is below the trigger and contracting
+            assert near_k[0] == 1 and near_e[0] == pytest.approx(rho ** (c - 1) * (1 - rho) * 0.3, rel=1e-9)
+
+
+def test_orbit_checks_find_a_period_two_orbit_and_need_the_rms_to_repeat():
+    """States alternating between two points converge with k = 2, not 1; an RMS that does not repeat blocks it."""
+    from pipeline.model.ride.history import orbit_checks
+
+    settings = RideSettings()
+    cases = ride.build_cases(*[[BASELINE_DESIGN[k]] for k in ("L1", "L3", "Dz", "Dd", "n")], [20.0], [3.0], [0.05],
+                             sun2025())
+    scale = np.array([0.05, 0.05 * 6 * np.pi])
+    j = np.arange(13)
+    states = np.where((j % 2 == 0)[:, None], [0.1, 0.2], [-0.1, 0.3]) * scale
+    alternating = np.where(j[1:] % 2 == 0, 2.0, 1.0)
+    conv_k, _, _ = orbit_checks(_history_of(states, alternating), np.array([0]), cases.P, settings)
+    assert conv_k[0] == 2
+    drifting = alternating * (1 + 1e-3 * j[1:])  # the RMS changes by far more than rms_rtol per orbit
+    conv_k, near_k, _ = orbit_checks(_history_of(states, drifting), np.array([0]), cases.P, settings)
+    assert conv_k[0] == 0 and near_k[0] == 2

@@ -8,6 +8,7 @@ periods' statistics (:data:`~.columns.STATS`).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .columns import C_AMP, C_OMEGA, N_STATS, S_MEANSQ, S_PEAKACC, S_PEN, S_SIDE, S_STOPF, S_WMAX, S_WMIN
 
@@ -45,36 +46,67 @@ class History:
         return np.sqrt(self.stats[idx.reshape((-1,) + (1,) * (j.ndim - 1)), j % self.depth, S_MEANSQ])
 
 
-def orbit_check(hist, idx, P, k, settings):
-    """Convergence test of orbit length k for rows idx.
+def orbit_checks(hist, idx, P, settings):
+    """Convergence test of every orbit length 1..max_orbit for rows idx (compiled: :func:`_orbit_checks`).
 
-    Returns (converged, near, e_now): converged by the forward criterion;
-    near means the trajectory contracts towards a k-periodic state within the
-    shooting trigger; e_now the scaled k-periodic residual.
+    Returns (conv_k, near_k, near_e) per row: the shortest orbit length that
+    converged by the forward criterion (0: none); the shortest one, below
+    it, that the trajectory contracts towards within the shooting trigger
+    (0: none) and its scaled k-periodic residual (inf: none).
     """
-    c = hist.count[idx]
-    enough = c >= max(settings.min_periods, 3 * k)
-    cc = np.where(enough, c, 3 * k)
-    a = cc[:, None] - np.arange(k)[None, :]
-    scale_x = P[idx, C_AMP][:, None]
-    scale_v = (P[idx, C_AMP] * P[idx, C_OMEGA])[:, None]
+    return _orbit_checks(hist.S, hist.stats, hist.count, hist.depth, idx, P[:, C_AMP], P[:, C_OMEGA],
+                         settings.max_orbit, settings.min_periods, settings.rms_rtol, settings.state_tol,
+                         settings.shooting_trigger)
 
-    def res(j):
-        d = hist.states(idx, j) - hist.states(idx, j - k)
-        return np.maximum(np.abs(d[..., 0]) / scale_x, np.abs(d[..., 1]) / scale_v).max(axis=1)
 
-    e_now = res(a)
-    e_prev = res(a - k)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rho = np.where(e_prev > 0, e_now / e_prev, 0.0)
-        remaining = np.where(rho < 1.0, e_now * (1.0 + rho / (1.0 - rho)), np.inf)
-    tiny = e_now < 1e-12
-    rms_now = hist.rms(idx, a)
-    rms_prev = hist.rms(idx, a - k)
-    rms_ok = (np.abs(rms_now - rms_prev) <= settings.rms_rtol * np.maximum(rms_now, 1e-9)).all(axis=1)
-    converged = enough & rms_ok & ((remaining <= settings.state_tol) | tiny)
-    near = enough & (e_now < settings.shooting_trigger) & ((rho < 0.95) | (e_now < 1e-3))
-    return converged, near, e_now
+@njit(cache=True)
+def _orbit_checks(S, stats, count, depth, idx, amp, omega, max_orbit, min_periods, rms_rtol, state_tol, trigger):
+    """Orbit length k of each row idx[r], tested for k = 1, 2, ... until one converges.
+
+    For orbit length k after c periods (at least max(min_periods, 3k)): the
+    scaled k-periodic residual ``e_now`` is the largest
+    max(|dx_s| / A, |dx_s'| / (A 2 pi f)) between the states after periods
+    c - q and c - q - k, q < k; ``e_prev`` the same k periods earlier; their
+    ratio ``rho`` the contraction per orbit. Converged: the per-period RMS
+    repeats with period k to ``rms_rtol`` and the extrapolated remaining
+    distance ``e_now (1 + rho / (1 - rho))`` is within ``state_tol`` (or
+    ``e_now`` below 1e-12). Near: ``e_now`` below the shooting trigger and
+    contracting (rho < 0.95, or e_now < 1e-3).
+    """
+    m = idx.shape[0]
+    conv_k = np.zeros(m, dtype=np.int64)
+    near_k = np.zeros(m, dtype=np.int64)
+    near_e = np.full(m, np.inf)
+    for r in range(m):
+        i = idx[r]
+        c = count[i]
+        sx = amp[i]
+        sv = amp[i] * omega[i]
+        for k in range(1, max_orbit + 1):
+            if c < max(min_periods, 3 * k):
+                break  # too few periods for this and every longer orbit
+            e_now = 0.0
+            e_prev = 0.0
+            rms_ok = True
+            for q in range(k):
+                j0 = (c - q) % depth
+                j1 = (c - q - k) % depth
+                j2 = (c - q - 2 * k) % depth
+                e_now = max(e_now, max(abs(S[i, j0, 0] - S[i, j1, 0]) / sx, abs(S[i, j0, 1] - S[i, j1, 1]) / sv))
+                e_prev = max(e_prev, max(abs(S[i, j1, 0] - S[i, j2, 0]) / sx, abs(S[i, j1, 1] - S[i, j2, 1]) / sv))
+                rms_now = np.sqrt(stats[i, j0, S_MEANSQ])
+                rms_prev = np.sqrt(stats[i, j1, S_MEANSQ])
+                if not abs(rms_now - rms_prev) <= rms_rtol * max(rms_now, 1e-9):
+                    rms_ok = False
+            rho = e_now / e_prev if e_prev > 0 else 0.0
+            remaining = e_now * (1.0 + rho / (1.0 - rho)) if rho < 1.0 else np.inf
+            if rms_ok and (remaining <= state_tol or e_now < 1e-12):
+                conv_k[r] = k
+                break
+            if near_k[r] == 0 and e_now < trigger and (rho < 0.95 or e_now < 1e-3):
+                near_k[r] = k
+                near_e[r] = e_now
+    return conv_k, near_k, near_e
 
 
 def figures(s):

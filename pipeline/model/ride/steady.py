@@ -39,7 +39,7 @@ from .assignment import assign_approaching, assign_converged
 from .cases import Cases, build_cases
 from .columns import C_AMP, C_OMEGA, N_STATS, S_MEANSQ
 from .forces import ISU
-from .history import History, figures, orbit_check
+from .history import History, figures, orbit_checks
 from .integrator import Integrator
 from .results import INVALID_DESIGN, NO_PERIODIC, OK, RESULT_FIELDS, STATUS_MESSAGES, RideResult, RideSettings
 from .shooting import minimal_period, shoot
@@ -132,20 +132,13 @@ def _check_orbits(run, alive, settings):
     Returns (pending, near_k, near_e): the rows not converged, and per row
     the shortest orbit length it is near (0: none) and its residual.
     """
-    pending = alive.copy()
     near_k = np.zeros(len(run.status), dtype=np.int64)
     near_e = np.full(len(run.status), np.inf)
-    for k in range(1, settings.max_orbit + 1):
-        if pending.size == 0:
-            break
-        conv, near, e_now = orbit_check(run.hist, pending, run.cases.P, k, settings)
-        run.converged_k[pending[conv]] = k
-        run.method[pending[conv]] = "forward"
-        first = near & ~conv & (near_k[pending] == 0)
-        near_k[pending[first]] = k
-        near_e[pending[first]] = e_now[first]
-        pending = pending[~conv]
-    return pending, near_k, near_e
+    conv_k, near_k[alive], near_e[alive] = orbit_checks(run.hist, alive, run.cases.P, settings)
+    conv = conv_k > 0
+    run.converged_k[alive[conv]] = conv_k[conv]
+    run.method[alive[conv]] = "forward"
+    return alive[~conv], near_k, near_e
 
 
 def _shoot_pending(run, pending, near_k, near_e, retry):
