@@ -92,7 +92,7 @@ class Integrator:
         tag = _source_hash(sources + (inspect.getmodule(_advance),)) if cache else "nocache"
         ns = dict(globals())
         ns["forces"] = forces
-        for name in ("_rk4", "_step"):
+        for name in ("_rk4", "_substeps", "_step"):
             ns[name] = _compile(globals()[name], ns, tag, cache)
         self.advance = _compile(_advance, ns, tag, cache)
         self.trajectory = _compile(_trajectory, ns, tag, cache)
@@ -124,7 +124,7 @@ SMOOTH, STIFF, FINE = 0, 1, 2
  R_A2, R_A1, R_C2, R_C1,  # |x_s''| and |F_cs| two samples and one sample back (-1: none)
  R_H1) = range(11)  # spacing code of the last interval (-1: none)
 N_RUN = 11
-MAIN_STEP, SUBSTEP = 0.0, 1.0  # spacing codes
+MAIN_STEP, SUBSTEP, FINE_SUBSTEP = 0.0, 1.0, 2.0  # spacing codes of the samples (step, substep, substep of a substep)
 
 
 @register_jitable
@@ -229,7 +229,7 @@ def _phase_tables(nsteps):
 
 
 # -- templates: compiled per force law by Integrator, never called as Python --------------
-# ``forces``, ``_rk4`` and ``_step`` are bound in each copy's namespace.
+# ``forces``, ``_rk4``, ``_substeps`` and ``_step`` are bound in each copy's namespace.
 
 def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tab_lnp):
     """One classical RK4 step from (xs, vs), whose forces f0 are known, to the road phases (sin, cos) given.
@@ -267,56 +267,107 @@ def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tab_lnp):
 def _step(s, xs, vs, dt, f0, ph, nsub, nstiff, p, tab_lnp, st):
     """Step s of a period (dt, phase table ph) from (xs, vs) with forces f0; every end sample goes into ``st``.
 
-    The step is redone in ``nsub`` substeps when it straddles a sharp change
-    of regime or touches a piece that needs fine substeps, in ``nstiff`` when
-    it touches a stiff piece or straddles a change between pieces that meet
-    with a continuous slope (:func:`_across_pieces`), and in at least :data:`SUBSTEPS` when a trial
-    stage leaves the model's reach. Returns (xs, vs, code, f): code != 0 only when
-    the trajectory itself (a substep's end) or a substep's trial stages leave
-    the reach; f the forces at the end.
+    The step is redone in ``nstiff`` substeps when it touches a stiff piece
+    or straddles a change between pieces that meet with a continuous slope
+    (:func:`_across_pieces`); when it touches a fine piece or straddles a
+    sharp change of piece, in ``nstiff`` substeps of which each that itself
+    does is redone in fine ones (at most ``dt / nsub`` long: the fine work
+    only where the fine piece is); and in at least :data:`SUBSTEPS` when a
+    trial stage leaves the model's reach. Returns (xs, vs, code, f): code != 0
+    only when the trajectory itself (a substep's end) or a substep's trial
+    stages leave the reach; f the forces at the end.
     """
     xn, vn, code, need, sq = _rk4(xs, vs, dt, f0, ph[2 * s + 1, 0], ph[2 * s + 1, 1],  # noqa: F821
                                   ph[2 * s + 2, 0], ph[2 * s + 2, 1], p, tab_lnp)
-    if code == OK:
-        f1 = forces(ph[2 * s + 2, 0], ph[2 * s + 2, 1], xn, vn, p, tab_lnp)  # noqa: F821
-        if f1[F_CODE] != OK:
-            return xn, vn, f1[F_CODE], f1
-        need = max(need, f1[F_STIFF])
-        if f1[F_REGIME] != f0[F_REGIME]:
-            need = _across_pieces(f0[F_REGIME], f1[F_REGIME], need)
-        m = nsub if need == FINE else (nstiff if need == STIFF else 1)
-        if m <= 1:
-            st[R_SQ] += sq
-            _sample(st, f1, MAIN_STEP)
-            return xn, vn, OK, f1
+    if code != OK:
+        return _substeps(xs, vs, dt, f0, ph[2 * s, 0], ph[2 * s, 1], ph[2 * s + 2, 0], ph[2 * s + 2, 1],  # noqa: F821
+                         max(nsub, SUBSTEPS), 1, p, tab_lnp, st)
+    f1 = forces(ph[2 * s + 2, 0], ph[2 * s + 2, 1], xn, vn, p, tab_lnp)  # noqa: F821
+    if f1[F_CODE] != OK:
+        return xn, vn, f1[F_CODE], f1
+    need = max(need, f1[F_STIFF])
+    if f1[F_REGIME] != f0[F_REGIME]:
+        need = _across_pieces(f0[F_REGIME], f1[F_REGIME], need)
+    if need == SMOOTH:
+        st[R_SQ] += sq
+        _sample(st, f1, MAIN_STEP)
+        return xn, vn, OK, f1
+    if need == STIFF:
+        outer, inner = nstiff, 1
+    elif nstiff < nsub:
+        outer, inner = nstiff, (nsub + nstiff - 1) // nstiff
     else:
-        m = max(nsub, SUBSTEPS)
+        outer, inner = nsub, 1
+    return _substeps(xs, vs, dt, f0, ph[2 * s, 0], ph[2 * s, 1], ph[2 * s + 2, 0], ph[2 * s + 2, 1],  # noqa: F821
+                     outer, inner, p, tab_lnp, st)
+
+
+def _substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, inner, p, tab_lnp, st):
+    """A step of dt from road phase (sn0, cs0) to (sn_end, cs_end) in m equal substeps.
+
+    With ``inner`` > 1, a substep that touches a fine piece, straddles a
+    sharp change of piece or has a trial stage out of the reach is redone in
+    ``inner`` substeps of its own. The road's phase at the half substeps
+    comes from rotating the start through half a substep at a time. Returns
+    (xs, vs, code, f) as :func:`_step`.
+    """
     hs = dt / m
-    # The road's phase at the half substeps, by rotating the step's start through half a substep at a time.
     ch = np.cos(0.5 * p[C_OMEGA] * hs)
     sh = np.sin(0.5 * p[C_OMEGA] * hs)
-    sn0 = ph[2 * s, 0]
-    cs0 = ph[2 * s, 1]
+    hi = hs / inner
+    chi = np.cos(0.5 * p[C_OMEGA] * hi)
+    shi = np.sin(0.5 * p[C_OMEGA] * hi)
     f = f0
     for j in range(m):
         snh = sn0 * ch + cs0 * sh
         csh = cs0 * ch - sn0 * sh
         if j == m - 1:
-            sn1 = ph[2 * s + 2, 0]
-            cs1 = ph[2 * s + 2, 1]
+            sn1 = sn_end
+            cs1 = cs_end
         else:
             sn1 = snh * ch + csh * sh
             cs1 = csh * ch - snh * sh
-        xs, vs, code, need, sq = _rk4(xs, vs, hs, f, snh, csh, sn1, cs1, p, tab_lnp)  # noqa: F821
+        xn, vn, code, need, sq = _rk4(xs, vs, hs, f, snh, csh, sn1, cs1, p, tab_lnp)  # noqa: F821
+        if code == OK:
+            fn = forces(sn1, cs1, xn, vn, p, tab_lnp)  # noqa: F821
+            if fn[F_CODE] != OK:
+                return xn, vn, fn[F_CODE], fn
+            need = max(need, fn[F_STIFF])
+            if fn[F_REGIME] != f[F_REGIME]:
+                need = _across_pieces(f[F_REGIME], fn[F_REGIME], need)
+        if inner > 1 and (code != OK or need == FINE):
+            # the substep again in inner ones, from its start
+            a0 = sn0
+            b0 = cs0
+            for i in range(inner):
+                ah = a0 * chi + b0 * shi
+                bh = b0 * chi - a0 * shi
+                if i == inner - 1:
+                    a1 = sn1
+                    b1 = cs1
+                else:
+                    a1 = ah * chi + bh * shi
+                    b1 = bh * chi - ah * shi
+                xs, vs, code, need, sq = _rk4(xs, vs, hi, f, ah, bh, a1, b1, p, tab_lnp)  # noqa: F821
+                a0 = a1
+                b0 = b1
+                if code != OK:
+                    return xs, vs, code, f
+                f = forces(a1, b1, xs, vs, p, tab_lnp)  # noqa: F821
+                if f[F_CODE] != OK:
+                    return xs, vs, f[F_CODE], f
+                st[R_SQ] += sq
+                _sample(st, f, FINE_SUBSTEP)
+        else:
+            if code != OK:
+                return xs, vs, code, f
+            xs = xn
+            vs = vn
+            f = fn
+            st[R_SQ] += sq
+            _sample(st, f, SUBSTEP)
         sn0 = sn1
         cs0 = cs1
-        if code != OK:
-            return xs, vs, code, f
-        f = forces(sn1, cs1, xs, vs, p, tab_lnp)  # noqa: F821
-        if f[F_CODE] != OK:
-            return xs, vs, f[F_CODE], f
-        st[R_SQ] += sq
-        _sample(st, f, SUBSTEP)
     return xs, vs, OK, f
 
 
