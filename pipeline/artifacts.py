@@ -154,8 +154,8 @@ class RunFolder:
             raise ArtifactError(f"{path} is not in the run's manifest: rerun `make {stage}`")
         expected = self.config.lineage_hash(entry["stage"])
         if entry["lineage"] != expected:
-            raise ArtifactError(f"{path} was made under a different config (the settings it depends on changed): "
-                                f"rerun `make {entry['stage']}` with this config")
+            raise ArtifactError(f"{path} was made under a different config or code (the settings or the code it "
+                                f"depends on changed): rerun `make {entry['stage']}` with this config")
         return path
 
     def is_current(self, name: str) -> bool:

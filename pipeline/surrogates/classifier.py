@@ -94,8 +94,26 @@ class RegimeClassifier:
         F = self._features(X, self.space)
         self._model = self._pipeline(self.degree, self.C).fit(F, labels)
         self.train_accuracy = float(self._model.score(F, labels))
+        self._unpack()
         return self
 
+    def _unpack(self):
+        """The fitted pipeline's parameters as arrays, for :meth:`predict_proba`."""
+        poly, scaler, head = (step for _, step in self._model.steps)
+        self._powers = poly.powers_.astype(float)  # (features, d)
+        self._mean, self._scale = scaler.mean_, scaler.scale_
+        self._coef, self._intercept = head.coef_[0], float(head.intercept_[0])
+
     def predict_proba(self, X):
-        """P(stop regime) at designs (n, d) -> (n,)."""
-        return self._model.predict_proba(self._features(X, self.space))[:, 1]
+        """P(stop regime) at designs (n, d) -> (n,).
+
+        The fitted pipeline's arithmetic written out (monomials, standard
+        scaling, the logistic of the linear score): scikit-learn's
+        ``predict_proba`` validates its input at each of the pipeline's steps,
+        ~3 ms per call, which was 60 % of NSGA-II's and the polish's time.
+        """
+        from scipy.special import expit
+
+        F = self._features(np.atleast_2d(np.asarray(X, dtype=float)), self.space)
+        monomials = np.prod(F[:, None, :] ** self._powers[None], axis=2)
+        return expit(((monomials - self._mean) / self._scale) @ self._coef + self._intercept)

@@ -338,6 +338,16 @@ def test_the_regime_classifier_learns_a_two_regime_boundary():
     assert clf.C in (1.0, 10.0, 100.0, 1000.0)
 
 
+@pytest.mark.parametrize("choice", [("log", 1, 1000.0), ("unit", 2, 10.0), None])
+def test_the_regime_classifiers_probability_is_scikit_learns_pipeline(choice):
+    """predict_proba writes the fitted pipeline out; scikit-learn's own predict_proba is the reference."""
+    _, on = two_regimes(X_TRAIN_BIG)
+    clf = RegimeClassifier(LO, HI, seed=0).fit(X_TRAIN_BIG, on, choice)
+    reference = clf._model.predict_proba(clf._features(X_TEST, clf.space))[:, 1]
+    assert np.abs(clf.predict_proba(X_TEST) - reference).max() < 1e-12
+    assert np.abs(clf.predict_proba(X_TEST[:1]) - reference[:1]).max() < 1e-12  # one design
+
+
 def test_gp_regimes_follows_a_jump_and_says_how_sure_it_is():
     y, on = two_regimes(X_TRAIN_BIG)
     yt, on_t = two_regimes(X_TEST)
