@@ -27,6 +27,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
 	$(VENV)/bin/pip install -q -e '.[cluster,test]'
+	$(ISU) evaluate --design L1=0.4,L3=0.23,Dz=0.003,Dd=0.005,n=3 --temperature 20 --frequency 3 > /dev/null  # compiles the ride kernel into its disk cache
 	touch $@
 
 ## install: build .venv from pyproject.toml (every other target does this first)

@@ -91,6 +91,7 @@ fit:
   cv_hyperparameters: fixed     # CV folds refit with the training-split fit's: fixed | warm | search
   final_hyperparameters: fixed  # the selected model refit on all designs: fixed | warm | search
   log_responses: false
+  regime_reading: likeliest  # gp_regimes / gp_composed read the likelier regime's value, or the probability-weighted mean: expected
   seed: 2025
 
 sensitivity:
@@ -117,6 +118,8 @@ refine:                   # adaptive infill between optimize and verify (pipelin
   tol_f2: 0.01            #   within these for both objectives ...
   hv_share: 0.005         #   ... and the verified front's hypervolume grew by less than this share in the round
   uncertain_band: [0.2, 0.8]  # predicted probability of the stop regime counted as uncertain
+  n_gen: 50               # each round's NSGA-II: from the last front (padded with random designs), this many generations
+  hyperparameters: fixed  # each round's refit keeps the fit's hyperparameters: fixed | warm | search
   n_jobs: 2               # parallel simulations (same results for any value)
   seed: 2025              # the perturbations searched for boundary designs
 

@@ -26,7 +26,7 @@ from .model.parameters import (CHARGE_CHOICES, CHECK_VALVE_CHOICES, DESIGN_VARIA
                                KELVIN_OFFSET, ISUParameters)
 from .model.ride import RideSettings
 from .model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, StudySettings
-from .surrogates import DEFAULT_CANDIDATES, METAMODELS, REFIT_MODES
+from .surrogates import DEFAULT_CANDIDATES, METAMODELS, REFIT_MODES, REGIME_READINGS
 
 #: The stages ``isu run`` / ``make all`` run, in order (the on-demand ``audit`` is not among them).
 STAGES = graph.default_stages()
@@ -255,6 +255,8 @@ class FitSection(_Section):
     cv_hyperparameters: Literal[REFIT_MODES] = "fixed"
     final_hyperparameters: Literal[REFIT_MODES] = "fixed"  # the selected model's refit on all designs
     log_responses: bool = False  # fit log(y) (positive responses spanning decades)
+    # how gp_regimes / gp_composed read their regimes: the likelier one's value, or the probability-weighted mean
+    regime_reading: Literal[REGIME_READINGS] = "likeliest"
     seed: int = 2025
 
     @field_validator("candidates")
@@ -315,6 +317,9 @@ class RefineSection(_Section):
     tol_f2: float = Field(0.01, gt=0)
     hv_share: float = Field(0.005, gt=0)  # the verified front's hypervolume changed by less than this in a round
     uncertain_band: tuple[float, float] = (0.2, 0.8)  # predicted stop-regime probability counted as uncertain
+    # each round's reoptimisation: NSGA-II from the last front (padded with random designs), this many generations
+    n_gen: int = Field(50, ge=1)
+    hyperparameters: Literal[REFIT_MODES] = "fixed"  # each round's refit: keep the fit's hyperparameters, or not
     n_jobs: int = Field(2, ge=1)  # parallel simulations (not in the lineage: same results)
     seed: int = 2025  # the perturbations that look for boundary designs
 

@@ -117,6 +117,7 @@ GRAPH: tuple[Node, ...] = (
          outputs=("infill.parquet", "refine_history.csv", "metamodels", "pareto.csv", "optimum.json"),
          params=("refine.max_rounds", "refine.batch_size", "refine.boundary_designs", "refine.max_designs",
                  "refine.tol_f1", "refine.tol_f2", "refine.hv_share", "refine.uncertain_band", "refine.seed",
+                 "refine.n_gen", "refine.hyperparameters",
                  "verify.verify_front", "verify.front_points"),  # n_jobs: same results; verify.*: the designs it counts
          code=("stages/refine.py", "stages/audit.py"), resources=("round_stores",)),
     Node("sensitivity", "pipeline.stages.sensitivity:run",

@@ -216,7 +216,7 @@ def response_data(data: pd.DataFrame, response: str, ctx) -> _Data:
 def _new(name, response, section, ctx):
     composition = Composition(response, COMPOSED_FROM[response], ctx.study) if name in COMPOSED else None
     return make_surrogate(name, ctx.lower, ctx.upper, seed=section.seed, log_response=section.log_responses,
-                          composition=composition)
+                          composition=composition, regime_reading=section.regime_reading)
 
 
 class _Candidate:

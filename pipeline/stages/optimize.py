@@ -196,18 +196,44 @@ def make_problem(study: SurrogateStudy, lower, upper):
     return ISUSurrogateProblem()
 
 
-def run_nsga2(study, section, lower, upper):
-    """NSGA-II over the bounds; returns (final population X, F, G, stats dict)."""
+def initial_population(start, pop_size, lower, upper, seed):
+    """NSGA-II's first population from the designs ``start`` (at most pop_size of them), padded with random ones.
+
+    The random designs (uniform in the bounds, n rounded) keep the
+    population diverse; a reoptimisation on refitted metamodels starts
+    from the last front this way instead of from scratch.
+    """
+    start = np.atleast_2d(np.asarray(start, dtype=float))[:pop_size]
+    rng = np.random.default_rng(seed)
+    pad = lower + rng.random((pop_size - len(start), len(lower))) * (upper - lower)
+    X = np.vstack([start, pad]) if len(start) else pad
+    cols = _integer_columns()
+    X[:, cols] = np.clip(np.round(X[:, cols]), np.ceil(lower[cols]), np.floor(upper[cols]))
+    return X
+
+
+def run_nsga2(study, section, lower, upper, start=None, n_gen=None):
+    """NSGA-II over the bounds; returns (final population X, F, G, stats dict).
+
+    ``start``: designs to begin from (:func:`initial_population`; default a
+    random population); ``n_gen``: generations (default ``section.n_gen``).
+    """
     from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.operators.sampling.rnd import FloatRandomSampling
     from pymoo.optimize import minimize
 
+    n_gen = section.n_gen if n_gen is None else int(n_gen)
     problem = make_problem(study, lower, upper)
-    algorithm = NSGA2(pop_size=section.pop_size, repair=make_repair(lower, upper), eliminate_duplicates=True)
+    sampling = (FloatRandomSampling() if start is None
+                else initial_population(start, section.pop_size, lower, upper, section.seed))
+    algorithm = NSGA2(pop_size=section.pop_size, sampling=sampling, repair=make_repair(lower, upper),
+                      eliminate_duplicates=True)
     t0 = time.perf_counter()
-    res = minimize(problem, algorithm, ("n_gen", section.n_gen), seed=section.seed, verbose=False)
+    res = minimize(problem, algorithm, ("n_gen", n_gen), seed=section.seed, verbose=False)
     dt = time.perf_counter() - t0
     pop = res.pop
-    stats = {"pop_size": int(section.pop_size), "n_gen": int(section.n_gen), "seed": int(section.seed),
+    stats = {"pop_size": int(section.pop_size), "n_gen": n_gen, "seed": int(section.seed),
+             "start": "random" if start is None else f"{min(len(start), section.pop_size)} given designs, padded",
              "n_evals": int(res.algorithm.evaluator.n_eval), "time_s": round(dt, 3)}
     return pop.get("X"), pop.get("F"), pop.get("G"), stats
 
@@ -426,7 +452,7 @@ def _num(v):
     return jsonable(float(v))
 
 
-def optimize(models, section, ctx):
+def optimize(models, section, ctx, start=None, n_gen=None):
     """NSGA-II on the metamodels, a compromise point and its local polish.
 
     Parameters
@@ -440,6 +466,9 @@ def optimize(models, section, ctx):
         ``bound``, ``polish``.
     ctx : ModelContext
         Bounds, study limits (rms_limit, L2_min, L2_max) and parameters.
+    start, n_gen : optional
+        NSGA-II's first designs and generations (:func:`run_nsga2`; the
+        refine stage's reoptimisations start from the last front).
 
     Returns
     -------
@@ -456,7 +485,7 @@ def optimize(models, section, ctx):
     lower = np.asarray(ctx.lower, float)
     upper = np.asarray(ctx.upper, float)
     study = SurrogateStudy(models, ctx)
-    X, F, G, stats = run_nsga2(study, section, lower, upper)
+    X, F, G, stats = run_nsga2(study, section, lower, upper, start=start, n_gen=n_gen)
     idx, feasible_found = extract_front(X, F, G)
     Xf = X[idx]
     pareto = _frame(study, Xf)

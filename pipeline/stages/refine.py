@@ -22,8 +22,11 @@ optimization):
    the hypervolume of the verified front (the non-dominated feasible designs
    among every design simulated so far, full-model values, reference point
    :data:`REFERENCE_FACTOR` x the baseline's full-model (f1, f2));
-4. unless it stops: the metamodels refit on every design so far, NSGA-II and
-   the polish rerun on them (:func:`~pipeline.stages.optimize.optimize_models`).
+4. unless it stops: the metamodels refit on every design so far (with the
+   fit's hyperparameters, ``hyperparameters: fixed``), NSGA-II and the
+   polish rerun on them (:func:`~pipeline.stages.optimize.optimize_models`),
+   NSGA-II from the last front padded with random designs, ``n_gen``
+   generations (a continuation, not a start from scratch).
 
 It stops when both errors are within ``tol_f1``, ``tol_f2`` AND the
 hypervolume grew by less than ``hv_share`` in the round (``converged``), or
@@ -201,14 +204,17 @@ def baseline_objectives(ctx):
     return resp[list(OBJ)].to_numpy(float)[0]
 
 
-def refit_models(models, data, ctx):
+def refit_models(models, data, ctx, hyperparameters="fixed"):
     """The metamodels of every response refit on ``data`` (the designs simulated so far).
 
     :func:`pipeline.stages.fit.refit`: each response keeps the kind the fit
-    stage selected, warm-started from the given fit's hyperparameters, with
-    the fit stage's settings (``ctx.config.fit``).
+    stage selected and the given fit's hyperparameters (``"fixed"``, the
+    default ``refine.hyperparameters``: ten designs more do not move a
+    length scale fitted on hundreds; a round's refit takes ~1 s instead of
+    ~12 s) or starts their search from them (``"warm"``), with the fit
+    stage's settings (``ctx.config.fit``).
     """
-    out = refit(models, data, ctx.config.fit, ctx, hyperparameters="warm")
+    out = refit(models, data, ctx.config.fit, ctx, hyperparameters=hyperparameters)
     return Metamodels(out.models, out.selection)
 
 
@@ -308,9 +314,10 @@ def refine(responses, models, pareto, optimum, section, ctx, stores):
         status, reason = _stopping(row, added, section)
         if status is None:
             t1 = time.perf_counter()
-            models = refit_models(models, data, ctx)
+            models = refit_models(models, data, ctx, section.hyperparameters)
             t_fit = time.perf_counter() - t1
-            pareto, optimum = optimize_models(models, ctx.config.optimize, ctx)
+            pareto, optimum = optimize_models(models, ctx.config.optimize, ctx,
+                                              start=pareto[list(DESIGN_VARIABLES)].to_numpy(float), n_gen=section.n_gen)
             t_opt = time.perf_counter() - t1 - t_fit
         row.update(status=status or "continue", simulate_time_s=round(t_sim, 3),
                    refit_time_s=round(t_fit, 3), optimize_time_s=round(t_opt, 3),

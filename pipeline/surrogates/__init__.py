@@ -22,11 +22,11 @@ from __future__ import annotations
 
 from .base import REFIT_MODES, ConditionData, Surrogate, SurrogateFitError
 from .gp import GPSurrogate
-from .regime import COMPOSED, Composition, ComposedSurrogate, RegimeGPSurrogate, shared_fits
+from .regime import COMPOSED, REGIME_READINGS, Composition, ComposedSurrogate, RegimeGPSurrogate, shared_fits
 from .smt import (KrigingSurrogate, QuadraticSurrogate, RBFSurrogate, RegimeKrigingSurrogate,
                   RegularizedRBFSurrogate)
 
-__all__ = ["DEFAULT_CANDIDATES", "METAMODELS", "COMPOSED", "REFIT_MODES", "ConditionData", "Composition", "Surrogate",
+__all__ = ["DEFAULT_CANDIDATES", "METAMODELS", "COMPOSED", "REGIME_READINGS", "REFIT_MODES", "ConditionData", "Composition", "Surrogate",
            "SurrogateFitError", "make_surrogate", "shared_fits"]
 
 _CLASSES = {
@@ -45,7 +45,7 @@ METAMODELS = tuple(_CLASSES)
 DEFAULT_CANDIDATES = ("gp_composed", "gp_regimes")
 
 
-def make_surrogate(name, lower, upper, seed=0, log_response=False, composition=None):
+def make_surrogate(name, lower, upper, seed=0, log_response=False, composition=None, regime_reading=None):
     """An unfitted metamodel by name.
 
     Parameters
@@ -62,6 +62,10 @@ def make_surrogate(name, lower, upper, seed=0, log_response=False, composition=N
     composition : Composition, optional
         How a composed metamodel (:data:`COMPOSED`) makes the response of the
         per-condition values; required for those, ignored by the others.
+    regime_reading : str, optional
+        How a regime metamodel (``gp_regimes``, ``gp_composed``) reads its two
+        regimes (:data:`REGIME_READINGS`; default its class's, ``likeliest``);
+        ignored by the others.
 
     Returns
     -------
@@ -75,5 +79,11 @@ def make_surrogate(name, lower, upper, seed=0, log_response=False, composition=N
         if composition is None:
             raise ValueError(f"metamodel {name!r} needs a composition (which response of which per-condition "
                              "values)")
-        return cls(lower, upper, seed=seed, log_response=log_response, composition=composition)
-    return cls(lower, upper, seed=seed, log_response=log_response)
+        model = cls(lower, upper, seed=seed, log_response=log_response, composition=composition)
+    else:
+        model = cls(lower, upper, seed=seed, log_response=log_response)
+    if regime_reading is not None and hasattr(model, "regime_reading"):
+        if regime_reading not in REGIME_READINGS:
+            raise ValueError(f"regime_reading {regime_reading!r}; allowed: {', '.join(REGIME_READINGS)}")
+        model.regime_reading = regime_reading
+    return model

@@ -111,6 +111,10 @@ def _correlation(a, b):
     return 0.0 if sa == 0 or sb == 0 else float(np.mean((a - a.mean()) * (b - b.mean())) / (sa * sb))
 
 
+#: How the regime metamodels read their two regimes (``fit.regime_reading``): the likelier one, or the expectation.
+REGIME_READINGS = ("likeliest", "expected")
+
+
 @dataclass(frozen=True)
 class Composition:
     """How a response is made of per-condition values: the study's own formula.
@@ -189,14 +193,21 @@ class _RegimeModel:
                                                                    self.classifier.C),
                 "gp": [m.hyperparameters() for m in self.models]}
 
-    def predict(self, X, with_std=False):
-        """(mixture mean, P(stop), mixture std or None), each (n,)."""
+    def predict(self, X, with_std=False, reading="expected"):
+        """(mean, P(stop), std or None), each (n,).
+
+        ``reading`` (:data:`REGIME_READINGS`): ``"expected"`` the
+        probability-weighted mixture of the regimes' values, ``"likeliest"``
+        the value of the likelier regime (P(stop) > 0.5: the stop's). The std
+        is the spread about that mean over both regimes (the regime's
+        uncertainty included) plus the Krigings' deviations.
+        """
         calm, stop, p, s_calm, s_stop = self.regime_predictions(X, with_std)
-        mean = p * stop + (1 - p) * calm
+        mean = p * stop + (1 - p) * calm if reading == "expected" else np.where(p > 0.5, stop, calm)
         if not with_std:
             return mean, p, None
-        mix = p * (s_stop ** 2 + stop ** 2) + (1 - p) * (s_calm ** 2 + calm ** 2) - mean ** 2  # mixture variance
-        return mean, p, np.sqrt(np.maximum(mix, 0.0))
+        second = p * (s_stop ** 2 + (stop - mean) ** 2) + (1 - p) * (s_calm ** 2 + (calm - mean) ** 2)
+        return mean, p, np.sqrt(np.maximum(second, 0.0))
 
     def regime_predictions(self, X, with_std=False):
         """(calm, stop, P(stop), std calm, std stop), each (n,); one model: stop = calm, P = 0; stds None."""
@@ -245,7 +256,19 @@ def _fit_regime_model(X, y, labels, lower, upper, seed, log_response, start, mod
 
 
 class _RegimeBase(Surrogate):
-    """Validation, timing and refits shared by the regime metamodels (they fit natural X and y directly)."""
+    """Validation, timing and refits shared by the regime metamodels (they fit natural X and y directly).
+
+    ``regime_reading`` (:data:`REGIME_READINGS`, config ``fit.regime_reading``)
+    is how ``predict`` reads the two regimes: the likelier one's value
+    (default) or their probability-weighted expectation.
+    """
+
+    regime_reading = "likeliest"
+
+    def clone(self):
+        twin = super().clone()
+        twin.regime_reading = self.regime_reading
+        return twin
 
     def fit(self, X, y, regime=None, conditions=None):
         self._scale(X)  # validates shape and finiteness
@@ -306,7 +329,7 @@ class RegimeGPSurrogate(_RegimeBase):
         return self._part.hyperparameters() if self._fitted else None
 
     def _predict_parts(self, X, with_std):
-        mean, p, std = self._part.predict(X, with_std)
+        mean, p, std = self._part.predict(X, with_std, self.regime_reading)
         return mean, p, std
 
 
@@ -328,8 +351,10 @@ class ComposedSurrogate(_RegimeBase):
         self.composition = composition
 
     def clone(self):
-        return type(self)(self.lower, self.upper, seed=self.seed, log_response=self.log_response,
+        twin = type(self)(self.lower, self.upper, seed=self.seed, log_response=self.log_response,
                           composition=self.composition)
+        twin.regime_reading = self.regime_reading
+        return twin
 
     def _fit_parts(self, X, y, regime, conditions):
         if not isinstance(conditions, ConditionData):
@@ -391,13 +416,13 @@ class ComposedSurrogate(_RegimeBase):
         """Per-condition predictions at ``X`` (n, d): (mixture means (n, k), P(stop) (n, k))."""
         self._check_fitted()
         self._scale(X)
-        out = [p.predict(np.asarray(X, dtype=float)) for p in self._parts]
+        out = [p.predict(np.asarray(X, dtype=float), reading=self.regime_reading) for p in self._parts]
         return np.column_stack([o[0] for o in out]), np.column_stack([o[1] for o in out])
 
     def _predict_parts(self, X, with_std):
         out = [p.regime_predictions(X, with_std) for p in self._parts]
         calm, stop, P = (np.column_stack([o[i] for o in out]) for i in range(3))
-        mean, var = self._expected(calm, stop, P)
+        mean, var = self._expected(calm, stop, P, self.regime_reading)
         std = None
         if with_std:  # + the Kriging errors of the conditions, taken as fully correlated: an upper bound, first order
             s_calm, s_stop = (np.column_stack([o[i] for o in out]) for i in (3, 4))
@@ -406,18 +431,23 @@ class ComposedSurrogate(_RegimeBase):
             std = np.sqrt(var + np.sum(np.abs(J) * s_gp, axis=1) ** 2)
         return mean, P.max(axis=1), std
 
-    def _expected(self, calm, stop, P):
+    def _expected(self, calm, stop, P, reading="expected"):
         """Mean and variance of the response over the conditions' regimes, drawn together.
 
         One uniform u per design: the design rides the stop at every
         condition c with u < P[:, c]. Between consecutive sorted
         probabilities the regimes are fixed, so the expectation is exact
-        with k + 1 compositions.
+        with k + 1 compositions. With ``reading="likeliest"`` the mean is
+        the composition of each condition's likelier regime (the draw
+        u = 0.5) and the variance the spread of the draws about it.
         """
         n, k = P.shape
         cuts = np.sort(np.column_stack([np.zeros(n), P, np.ones(n)]), axis=1)
         weights = np.diff(cuts, axis=1)  # (n, k + 1)
         mids = (cuts[:, :-1] + cuts[:, 1:]) / 2
         values = np.column_stack([self.composition(np.where(P > mids[:, [i]], stop, calm)) for i in range(k + 1)])
-        mean = np.sum(weights * values, axis=1)
+        if reading == "expected":
+            mean = np.sum(weights * values, axis=1)
+        else:
+            mean = self.composition(np.where(P > 0.5, stop, calm))
         return mean, np.sum(weights * (values - mean[:, None]) ** 2, axis=1)

@@ -84,9 +84,10 @@ def study():
                                           responses=["f1", "max_rms", "f2"]), CTX)
 
 
-def composed(response="f1", seed=0):
+def composed(response="f1", seed=0, reading=None):
     quantity = "side" if response == "f2" else "rms"
-    return make_surrogate("gp_composed", LO, HI, seed=seed, composition=Composition(response, quantity, CTX.study))
+    return make_surrogate("gp_composed", LO, HI, seed=seed, composition=Composition(response, quantity, CTX.study),
+                          regime_reading=reading)
 
 
 # -- the composite ----------------------------------------------------------------------
@@ -115,7 +116,7 @@ def test_the_composite_is_the_expected_response_over_the_regimes():
     V, on = conditions(X)
     V[:, 1] -= 4.0 * on[:, 1]
     on[:, 1] = False  # condition 2 in one regime
-    m = composed("f1").fit(X, f1_by_hand(V), conditions=ConditionData(V, on, ("a", "b")))
+    m = composed("f1", reading="expected").fit(X, f1_by_hand(V), conditions=ConditionData(V, on, ("a", "b")))
     part = m._parts[0]
     assert m.info["conditions"]["a"]["regimes"] == 2 and m.info["conditions"]["b"]["regimes"] == 1
     Xq = designs(50, 14)
@@ -130,6 +131,11 @@ def test_the_composite_is_the_expected_response_over_the_regimes():
     np.testing.assert_allclose(m.predict_proba_regime(Xq), p)
     std = m.predict_std(Xq)
     assert std.shape == (50,) and np.all(std >= 0) and np.all(np.isfinite(std))
+    # the default reading: the likelier regime of each condition, composed
+    m.regime_reading = "likeliest"
+    likeliest = f1_by_hand(np.column_stack([np.where(p > 0.5, stop, calm), b]))
+    np.testing.assert_allclose(m.predict(Xq), likeliest, rtol=1e-9)
+    np.testing.assert_allclose(m.predict_conditions(Xq)[0][:, 0], np.where(p > 0.5, stop, calm), rtol=1e-9)
 
 
 def test_regimes_of_the_conditions_are_drawn_together():
@@ -145,6 +151,11 @@ def test_regimes_of_the_conditions_are_drawn_together():
     np.testing.assert_allclose(mean, by_hand, rtol=1e-12)
     np.testing.assert_allclose(var, 0.3 * cases["both"] ** 2 + 0.3 * cases["second"] ** 2
                                + 0.4 * cases["none"] ** 2 - by_hand ** 2, rtol=1e-9)
+    # likeliest: the draw u = 0.5 (condition 2 stops, condition 1 does not); the spread of the draws about it
+    mean, var = m._expected(calm, stop, P, "likeliest")
+    np.testing.assert_allclose(mean, cases["second"], rtol=1e-12)
+    np.testing.assert_allclose(var, 0.3 * (cases["both"] - cases["second"]) ** 2
+                               + 0.4 * (cases["none"] - cases["second"]) ** 2, rtol=1e-9)
 
 
 def test_the_composite_refuses_a_response_its_values_do_not_compose():

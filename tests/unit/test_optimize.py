@@ -300,3 +300,18 @@ def test_a_polish_that_ends_infeasible_is_rejected():
     assert o1["design"] == o0["design"]
     x = np.array([[o1["design"][k] for k in DESIGN_VARIABLES]], float)
     assert scaled(x)[0, DZ_COL] <= 0.5
+
+
+def test_a_continuation_from_the_last_front_stays_on_the_known_pareto_set(default_run):
+    """refine's reoptimisation: NSGA-II from the front (padded with random designs), a quarter of the generations."""
+    from pipeline.stages.optimize import initial_population
+
+    m, pareto, _ = default_run
+    front = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
+    X0 = initial_population(front[:7], 20, CTX.lower, CTX.upper, seed=3)
+    assert X0.shape == (20, 5)
+    np.testing.assert_array_equal(X0[:7], front[:7])
+    assert np.all((X0 >= CTX.lower) & (X0 <= CTX.upper)) and np.all(X0[:, N_COL] == np.round(X0[:, N_COL]))
+    again, optimum = optimize(m, section(), CTX, start=front, n_gen=25)
+    assert optimum["nsga2"]["n_gen"] == 25 and optimum["nsga2"]["start"].startswith(f"{len(front)} given designs")
+    assert_near_true_front(again, true_pareto_set())

@@ -352,9 +352,12 @@ def test_gp_regimes_follows_a_jump_and_says_how_sure_it_is():
     y, on = two_regimes(X_TRAIN_BIG)
     yt, on_t = two_regimes(X_TEST)
     one = make_surrogate("gp", LO, HI, seed=0).fit(X_TRAIN_BIG, y)
-    two = make_surrogate("gp_regimes", LO, HI, seed=0).fit(X_TRAIN_BIG, y, regime=on)
+    two = make_surrogate("gp_regimes", LO, HI, seed=0, regime_reading="expected").fit(X_TRAIN_BIG, y, regime=on)
     assert two.info["regimes"] == 2 and two.info["designs_per_regime"] == [int((~on).sum()), int(on.sum())]
     assert r2(yt, two.predict(X_TEST)) > 0.93
+    # the likelier regime's value: the full jump where the classifier errs, so a lower R^2 overall
+    likeliest = make_surrogate("gp_regimes", LO, HI, seed=0).fit(X_TRAIN_BIG, y, regime=on)
+    assert 0.9 < r2(yt, likeliest.predict(X_TEST)) < r2(yt, two.predict(X_TEST))
     # away from the boundary each side is smooth and modelled as such; one Kriging carries the jump's ripples
     u = unit(X_TEST)
     far = np.abs((u[:, 2] - 0.5) ** 2 + 0.6 * u[:, 4] - 0.45) > 0.1
@@ -367,6 +370,22 @@ def test_gp_regimes_follows_a_jump_and_says_how_sure_it_is():
     joblib.dump(two, buf)
     buf.seek(0)
     np.testing.assert_array_equal(joblib.load(buf).predict(X_TEST), two.predict(X_TEST))
+
+
+def test_regime_readings_likeliest_takes_one_regimes_value_expected_mixes_them():
+    """likeliest = the likelier regime's Kriging; expected = p stop + (1 - p) calm, the same fits and probability."""
+    y, on = two_regimes(X_TRAIN_BIG)
+    likeliest = make_surrogate("gp_regimes", LO, HI, seed=0).fit(X_TRAIN_BIG, y, regime=on)
+    expected = make_surrogate("gp_regimes", LO, HI, seed=0, regime_reading="expected").fit(X_TRAIN_BIG, y, regime=on)
+    assert likeliest.regime_reading == "likeliest" and likeliest.clone().regime_reading == "likeliest"
+    assert expected.clone().regime_reading == "expected"
+    calm, stop, p, _, _ = likeliest._part.regime_predictions(X_TEST)
+    np.testing.assert_allclose(likeliest.predict(X_TEST), np.where(p > 0.5, stop, calm), rtol=1e-12)
+    np.testing.assert_allclose(expected.predict(X_TEST), p * stop + (1 - p) * calm, rtol=1e-12)
+    unsure = (p > 0.1) & (p < 0.9)
+    assert unsure.any() and np.all(likeliest.predict_std(X_TEST)[unsure] > 0)
+    with pytest.raises(ValueError, match="regime_reading 'median'; allowed: likeliest, expected"):
+        make_surrogate("gp_regimes", LO, HI, regime_reading="median")
 
 
 def test_the_fast_krigings_mean_is_scikit_learns(smooth_fits):
