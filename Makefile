@@ -94,8 +94,12 @@ audit: $(DATA)/audit_front.csv
 	@echo "audit done: $(DATA)/audit.json (\`make report\` compares it with the surrogate pipeline)"
 ## report: figures and report.md / report.html from the run's artifacts (and the audit, if run) -> report/
 report: $(DATA)/report/report.html
+# One process (`isu run`): every stage of the graph whose outputs do not match the config and the code, in
+# order, the independent ones after refine side by side (run.jobs); the stage targets above do the same one
+# stage at a time.
 ## all: the whole study on CONFIG (default configs/paper.yaml; CONFIG=configs/paper-a020.yaml for 0.2 m)
-all: report
+all: | $(STAMP)
+	$(ISU) run --config $(CONFIG)
 	@echo "study done: $(DATA)/report/report.html"
 
 ## browser: install headless Chromium for the report's HTML test (Debian; skipped where apt is missing)

@@ -4,6 +4,7 @@
 run:
   name: paper-a020        # artifacts go to data/paper-a020/
   data_dir: data
+  jobs: 2                 # stages `isu run` / `make all` run side by side once their inputs are ready
 
 model:
   eos: bb                 # bb (Beattie-Bridgeman) | ideal_isothermal | ideal_adiabatic | reference (CoolProp)
@@ -92,6 +93,7 @@ fit:
   final_hyperparameters: fixed  # the selected model refit on all designs: fixed | warm | search
   log_responses: false
   regime_reading: likeliest  # gp_regimes / gp_composed read the likelier regime's value, or the probability-weighted mean: expected
+  n_jobs: 2               # processes: f1 and max_rms (the RMS Krigings) beside f2 (same results for any value)
   seed: 2025
 
 sensitivity:

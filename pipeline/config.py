@@ -66,6 +66,7 @@ def _above_absolute_zero(temperatures_C):
 class RunSection(_Section):
     name: Optional[str] = None  # run folder under data_dir; default: the config file's stem
     data_dir: str = "data"
+    jobs: int = Field(2, ge=1)  # stages `isu run` / `make all` runs side by side when their inputs are ready
 
 
 #: RideSection key -> RideSettings field (the config names carry the unit); the defaults are RideSettings'.
@@ -257,6 +258,7 @@ class FitSection(_Section):
     log_responses: bool = False  # fit log(y) (positive responses spanning decades)
     # how gp_regimes / gp_composed read their regimes: the likelier one's value, or the probability-weighted mean
     regime_reading: Literal[REGIME_READINGS] = "likeliest"
+    n_jobs: int = Field(2, ge=1)  # processes for the response groups (same results for any value)
     seed: int = 2025
 
     @field_validator("candidates")

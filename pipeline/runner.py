@@ -91,10 +91,44 @@ def up_to_date(stage: str, folder: RunFolder) -> bool:
     return not any(folder.is_current(name) and written[name] > made for name in graph.node(stage).optional)
 
 
-def run_all(cfg: Config, force=False, log=print):
-    """Every stage in graph order but the on-demand ones (:data:`~pipeline.config.STAGES`); stages whose
-    outputs match the config are skipped unless ``force``."""
-    for stage in STAGES:
-        folder = run_stage(stage, cfg, log=log, skip_current=not force)
-    return folder
+def stage_dependencies(stages=STAGES):
+    """Stage -> the stages among ``stages`` that write one of its inputs or optional inputs."""
+    producer = {out: n.name for n in graph.GRAPH for out in n.outputs}
+    return {s: {producer[a] for a in graph.node(s).inputs + graph.node(s).optional
+                if producer.get(a) in stages and producer[a] != s} for s in stages}
+
+
+def run_all(cfg: Config, force=False, log=print, jobs=None):
+    """Every stage but the on-demand ones (:data:`~pipeline.config.STAGES`), in one process.
+
+    A stage starts once the stages that write its inputs are done; up to
+    ``jobs`` (default ``cfg.run.jobs``) run side by side in threads (after
+    refine: sensitivity, verify and trajectories; their heavy work is in
+    numpy and in worker processes, and the run folder's locks keep the
+    manifest whole). Stages whose outputs match the config are skipped
+    unless ``force``. A failing stage lets the running ones finish, then raises.
+    """
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    jobs = cfg.run.jobs if jobs is None else int(jobs)
+    needs = stage_dependencies()
+    pending, done, running, failed = list(STAGES), set(), {}, None
+    with ThreadPoolExecutor(max_workers=max(jobs, 1)) as pool:
+        while pending or running:
+            ready = [s for s in pending if needs[s] <= done] if failed is None else []
+            for s in ready[:max(jobs, 1) - len(running)]:
+                pending.remove(s)
+                running[pool.submit(run_stage, s, cfg, log, not force)] = s
+            if not running:
+                break
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for f in finished:
+                stage = running.pop(f)
+                if f.exception() is not None:
+                    failed = failed or f.exception()
+                else:
+                    done.add(stage)
+    if failed is not None:
+        raise failed
+    return RunFolder(cfg)
 

@@ -323,6 +323,26 @@ def _fit_response(response, data, train, test, folds, section, ctx):
     return rows, preds, model, entry
 
 
+def response_groups(responses):
+    """The responses in groups that share per-condition fits: those composed of the same quantity together.
+
+    f1 and max_rms are both made of the conditions' RMS (:data:`COMPOSED_FROM`),
+    so one group fits each RMS Kriging once for both; f2 (the side force) is
+    another. Groups run in parallel processes (``fit.n_jobs``); every fit is
+    deterministic, so the results do not depend on the grouping.
+    """
+    groups = {}
+    for r in responses:
+        groups.setdefault(COMPOSED_FROM.get(r, r), []).append(r)
+    return list(groups.values())
+
+
+def _fit_group(group, data, train, test, folds, section, ctx):
+    """:func:`_fit_response` of each response of ``group``, sharing identical fits."""
+    with shared_fits():
+        return {r: _fit_response(r, data, train, test, folds, section, ctx) for r in group}
+
+
 def fit_metamodels(responses: pd.DataFrame, section, ctx) -> FitOutput:
     """Fit, validate and select a metamodel per response (the fit stage without I/O).
 
@@ -352,13 +372,20 @@ def fit_metamodels(responses: pd.DataFrame, section, ctx) -> FitOutput:
     """
     data = _usable(responses, section)
     train, test, folds = split_designs(len(data), section)
+    groups = response_groups(section.responses)
+    if section.n_jobs > 1 and len(groups) > 1:
+        from joblib import Parallel, delayed
+
+        parts = Parallel(n_jobs=min(section.n_jobs, len(groups)))(
+            delayed(_fit_group)(g, data, train, test, folds, section, ctx) for g in groups)
+    else:
+        parts = [_fit_group(g, data, train, test, folds, section, ctx) for g in groups]
+    fitted = {r: out for part in parts for r, out in part.items()}
     validation, predictions, models, selection = [], [], {}, {}
-    with shared_fits():
-        for response in section.responses:
-            rows, preds, models[response], selection[response] = _fit_response(response, data, train, test, folds,
-                                                                                section, ctx)
-            validation += rows
-            predictions += preds
+    for response in section.responses:  # the configured order, whatever the groups
+        rows, preds, models[response], selection[response] = fitted[response]
+        validation += rows
+        predictions += preds
     val = pd.DataFrame(validation, columns=VALIDATION_COLUMNS)
     val["selected"] = val["selected"].astype(bool)
     pred = pd.concat(predictions, ignore_index=True)[PREDICTION_COLUMNS]

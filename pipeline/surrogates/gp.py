@@ -48,6 +48,8 @@ GP_MAX_NOISE_SHARE = 0.5  # a fit calling more of the variance noise is the dege
 GP_MIN_LONGEST_LENGTH = 0.1  # [bound-widths] shorter in every input: no two designs correlate, degenerate too
 GP_RETRY_STARTS = (0.3, 3.0)  # further initial length scales [bound-widths]
 GP_FALLBACK_NOISE_FLOOR = 1e-6  # raised lower bound of the noise variance of the last attempt
+#: Relative decrease of the likelihood at which L-BFGS-B stops (scikit-learn's default is 2.2e-9).
+GP_FTOL = 1e-7
 GP_WARN_CONDITION = 1e12  # above this, info["ill_conditioned"]
 GP_MAX_CONDITION = 1e15  # above this the Cholesky factor is numerically meaningless: next attempt
 
@@ -60,11 +62,19 @@ def _kernel(d, length, noise_bounds=GP_NOISE_BOUNDS):
             + WhiteKernel(GP_NOISE_START, noise_bounds))
 
 
+def _lbfgs(obj_func, initial_theta, bounds):
+    """scikit-learn's L-BFGS-B on the negative log marginal likelihood, stopping at :data:`GP_FTOL`."""
+    from scipy.optimize import minimize
+
+    res = minimize(obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds, options={"ftol": GP_FTOL})
+    return res.x, res.fun
+
+
 def _train(U, z, kernel, optimize, seed):
     """A fitted ``GaussianProcessRegressor`` and scikit-learn's warnings as strings."""
     from sklearn.gaussian_process import GaussianProcessRegressor
 
-    gp = GaussianProcessRegressor(kernel=kernel, optimizer="fmin_l_bfgs_b" if optimize else None,
+    gp = GaussianProcessRegressor(kernel=kernel, optimizer=_lbfgs if optimize else None,
                                   normalize_y=False, random_state=seed, copy_X_train=False)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -394,8 +394,10 @@ class ComposedSurrogate(_RegimeBase):
         :data:`SIMILAR_CORRELATION` with an earlier, own-fitted condition's
         (the same frequency at another temperature) shares that condition's
         hyperparameters (kept fixed, as a multi-output Gaussian process shares
-        its kernel); a refit keeps the sharing and starts the others from
-        their previous hyperparameters.
+        its kernel) and its classifier's form (inputs, degree, C: its stop
+        boundary is the same kind of surface), each refitted on its own
+        values and labels; a refit keeps the sharing and starts the others
+        from their previous hyperparameters.
         """
         if self._start is not None:
             source = self._start[j]["shared_from"]
@@ -404,7 +406,7 @@ class ComposedSurrogate(_RegimeBase):
             return self._start[j], self._mode, None
         for i in range(j):
             if self._sources[i] is None and _correlation(V[:, i], V[:, j]) > SIMILAR_CORRELATION:
-                return {**self._parts[i].hyperparameters(), "classifier": None}, "fixed", i  # its own classifier
+                return self._parts[i].hyperparameters(), "fixed", i  # its classifier's form too, refitted on its labels
         return None, "search", None
 
     def hyperparameters(self):

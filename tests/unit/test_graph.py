@@ -140,7 +140,8 @@ def test_makefile_has_one_rule_per_stage_matching_the_graph():
     stage_files = {t for t in RULES if t.startswith("$(DATA)/")}
     assert stage_files == {f"$(DATA)/{graph.make_file(n.outputs[0])}" for n in GRAPH}
     assert set(graph.stage_names()) <= set(RULES[".PHONY"][0])
-    assert RULES["all"][0] == ["report"]
+    # `make all` is `isu run`: the graph's default stages in one process (runner.run_all)
+    assert any(line.strip().startswith("$(ISU) run --config $(CONFIG)") for line in RULES["all"][1]), RULES["all"]
 
 
 def test_on_demand_stages_stay_out_of_run_and_all():
@@ -181,3 +182,19 @@ def test_a_stage_must_return_exactly_its_declared_outputs(tmp_path):
     node = replace(graph.node("sample"), outputs=("samples.parquet", "extra.csv"))
     with pytest.raises(StageError, match=r"stage sample returned \['samples.parquet'\].*missing \['extra.csv'\]"):
         call_stage(node, cfg, RunFolder(cfg), config.ModelContext(cfg))
+
+
+def test_run_all_waits_for_the_writers_of_a_stages_inputs_and_runs_the_tail_side_by_side():
+    """`isu run` starts a stage once the stages writing its inputs are done; after refine three are independent."""
+    from pipeline.runner import stage_dependencies
+
+    needs = stage_dependencies()
+    order = list(graph.default_stages())
+    for stage, deps in needs.items():
+        assert all(order.index(d) < order.index(stage) for d in deps), stage
+        for name in graph.node(stage).inputs:  # every input's writer (a default stage) is waited for
+            writer = next(n.name for n in GRAPH if name in n.outputs)
+            assert writer in deps or writer not in order
+    tail = {"sensitivity", "verify", "trajectories"}
+    assert all(needs[s] & tail == set() for s in tail) and all("refine" in needs[s] for s in tail)
+    assert tail <= needs["report"]
