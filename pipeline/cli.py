@@ -10,10 +10,8 @@ MODEL.md is checked against it): the reading (``orbit``: ``worst`` or
 ``from_rest``), per condition its figures (in the worst reading the envelope
 over its orbits), the ``orbits`` list (:data:`ORBIT_KEYS`, largest RMS first),
 ``n_orbits``, ``n_starts``, ``n_failed_starts``; the objectives, ``feasible``
-and the ``violations`` that make a design infeasible (:func:`violations`).
-
-(Over 400 lines: that contract, its table and its violations stay next to the
-command that prints them.)
+and the ``violations`` that make a design infeasible
+(:meth:`~pipeline.model.study.StudyResult.violations`).
 """
 from __future__ import annotations
 
@@ -135,18 +133,6 @@ def _orbits_of(res, i, j):
     return orbits, counts
 
 
-def _failed_start_reasons(res, i, j):
-    """Reasons of the failed starts of design i at condition j, most common first (e.g. ``["arm_vertical"]``)."""
-    import numpy as np
-
-    from .model.ride import reasons
-
-    s = res.starts
-    codes = s.status_code[(s.design == i) & (s.condition == j) & (s.orbit < 0)]
-    names, counts = np.unique(reasons(codes).astype(str), return_counts=True)
-    return [str(n) for n in names[np.argsort(-counts, kind="stable")]]
-
-
 def _condition_docs(res, settings, i=0):
     """Per condition of design i: the condition, status, figures (in the worst reading the envelope over
     its orbits), ``orbits``, ``n_orbits``, ``n_starts``, ``n_failed_starts``."""
@@ -159,61 +145,6 @@ def _condition_docs(res, settings, i=0):
                       "amplitude_m": c.amplitude_m, "status": str(r.status[k]), "message": str(r.message[k]),
                       **{key: getattr(r, key)[k] for key in CONDITION_KEYS}, "orbits": orbits, **counts})
     return conds
-
-
-def _where(c):
-    return f"{c['temperature_C']:g} degC, {c['frequency_Hz']:g} Hz, {c['amplitude_m']:g} m"
-
-
-def violations(L2, conds, settings, reading, start_reasons=None):
-    """Why a design is infeasible: one entry per failed constraint (empty when feasible).
-
-    Parameters
-    ----------
-    L2 : float
-        Crank length [m] (NaN when the arm cannot reach the travel).
-    conds : list of dict
-        :func:`_condition_docs` of the design.
-    settings : StudySettings
-        Limits: ``L2_min``, ``L2_max`` [m], ``rms_limit`` [m/s^2].
-    reading : {"worst", "from_rest"}
-        With ``worst`` a failed start makes the design infeasible.
-    start_reasons : list of list of str, optional
-        Per condition, the reasons of its failed starts (named in the message).
-
-    Returns
-    -------
-    list of dict
-        ``constraint`` (``L2_min``, ``L2_max``, ``rms_limit``, ``failed_start``, ``condition_failed``),
-        ``value``, ``limit``, ``message``; the per-condition ones also the condition's
-        ``temperature_C``, ``frequency_Hz``, ``amplitude_m`` and, for ``rms_limit``, ``orbit`` (its
-        index in the condition's ``orbits`` list, 0 = the largest RMS).
-    """
-    out = []
-    if L2 == L2 and L2 < settings.L2_min:
-        out.append({"constraint": "L2_min", "value": L2, "limit": settings.L2_min,
-                    "message": f"L2 = {L2:.5f} m < {settings.L2_min:g} m"})
-    if L2 == L2 and L2 > settings.L2_max:
-        out.append({"constraint": "L2_max", "value": L2, "limit": settings.L2_max,
-                    "message": f"L2 = {L2:.5f} m > {settings.L2_max:g} m"})
-    for j, c in enumerate(conds):
-        where = {k: c[k] for k in ("temperature_C", "frequency_Hz", "amplitude_m")}
-        if c["status"] != "ok":
-            out.append({"constraint": "condition_failed", "value": None, "limit": None, **where,
-                        "message": f"{_where(c)}: failed: {c['message']}"})
-            continue
-        for o, orbit in enumerate(c["orbits"]):
-            if orbit["rms_acceleration"] > settings.rms_limit:
-                of = f" (orbit {o + 1} of {len(c['orbits'])})" if len(c["orbits"]) > 1 else ""
-                out.append({"constraint": "rms_limit", "value": orbit["rms_acceleration"],
-                            "limit": settings.rms_limit, **where, "orbit": o,
-                            "message": f"RMS = {orbit['rms_acceleration']:.4g} m/s^2 > {settings.rms_limit:g} m/s^2 "
-                                       f"at {_where(c)}{of}"})
-        if reading == "worst" and c["n_failed_starts"]:
-            why = f" ({', '.join(start_reasons[j])})" if start_reasons else ""
-            out.append({"constraint": "failed_start", "value": c["n_failed_starts"], "limit": 0, **where,
-                        "message": f"{c['n_failed_starts']} of {c['n_starts']} starts failed at {_where(c)}{why}"})
-    return out
 
 
 def cmd_evaluate(args):
@@ -229,8 +160,7 @@ def cmd_evaluate(args):
     settings = st.settings(temperatures_C=temps, frequencies_Hz=freqs, amplitude_m=amp, orbit=reading)
     res = evaluate_designs([design], settings, params, eos=eos, ride_settings=cfg.model.ride.settings())
     conds = _condition_docs(res, settings)
-    why = violations(float(res.L2[0]), conds, settings, reading,
-                     [_failed_start_reasons(res, 0, j) for j in range(len(conds))])
+    why = res.violations(0)
     doc = {
         "design": design, "L2": res.L2[0], "eos": eos, "charge": params.charge, "orbit": reading,
         "conditions": conds,

@@ -156,20 +156,80 @@ class StudyResult:
         """Reason of each design's first failed condition (object array of str, ``""`` when ok)."""
         return reasons(self.status_code)
 
+    def from_rest_reading(self):
+        """The paper's reading of a worst-reading result: each condition read on the orbit the start from rest
+        reached (the start from rest is one of the grid's, run with the same cap as in a from-rest study).
+
+        Returns
+        -------
+        dict of ndarray
+            ``rms`` [m/s^2], ``side`` [N] (n, n_cond), NaN where the start from rest failed; ``stop`` (the
+            orbit rides a travel stop) and ``ok`` (n, n_cond) bool; ``f1``, ``f2``, ``max_rms`` (n,), NaN
+            where it failed in some condition; ``feasible`` (n,).
+        """
+        settings = self.settings
+        o, k = self.orbits, self.rest_orbit
+        ok = k >= 0
+        pick = lambda a: np.where(ok, a[np.maximum(k, 0)], np.nan) if len(a) else np.full(k.shape, np.nan)
+        rms, side, stop = pick(o.rms_acceleration), pick(o.max_side_force), pick(o.stop_penetration) > 0
+        all_ok = ok.all(axis=1)
+        f1, f2 = (np.where(all_ok, v, np.nan) for v in objectives(rms, side, settings))
+        max_rms = np.where(all_ok, rms.max(axis=1), np.nan)
+        L2 = self.L2
+        with np.errstate(invalid="ignore"):
+            feasible = all_ok & (max_rms <= settings.rms_limit) & (L2 >= settings.L2_min) & (L2 <= settings.L2_max)
+        return {"rms": rms, "side": side, "stop": stop, "ok": ok, "f1": f1, "f2": f2, "max_rms": max_rms,
+                "feasible": feasible}
+
+    def failed_start_reasons(self, i, j):
+        """Reasons of the failed starts of design i at condition j, most common first (e.g. ``["arm_vertical"]``)."""
+        from .ride import reasons
+
+        s = self.starts
+        codes = s.status_code[(s.design == i) & (s.condition == j) & (s.orbit < 0)]
+        names, counts = np.unique(reasons(codes).astype(str), return_counts=True)
+        return [str(n) for n in names[np.argsort(-counts, kind="stable")]]
+
     def violations(self, i):
-        """Why design i is infeasible: a list of one-line reasons (empty when feasible)."""
+        """Why design i is infeasible: one entry per failed constraint (empty when feasible).
+
+        Returns
+        -------
+        list of dict
+            ``constraint`` (``L2_min``, ``L2_max``, ``rms_limit``, ``failed_start``,
+            ``condition_failed``), ``value``, ``limit``, ``message``; the per-condition ones also
+            the condition's ``temperature_C``, ``frequency_Hz``, ``amplitude_m`` and, for
+            ``rms_limit``, ``orbit`` (its index in the condition's orbits, 0 = the largest RMS).
+            ``isu evaluate --json`` reports exactly this list.
+        """
         st, out = self.settings, []
-        if self.status[i] != "ok":
-            out.append(f"failed: {self.message[i]}")
-        L2 = self.L2[i]
-        if not np.isfinite(L2) or L2 < st.L2_min or L2 > st.L2_max:
-            out.append(f"L2 = {L2:.5g} m outside {st.L2_min:g}..{st.L2_max:g} m")
+        L2 = float(self.L2[i])
+        if L2 == L2 and L2 < st.L2_min:
+            out.append({"constraint": "L2_min", "value": L2, "limit": st.L2_min,
+                        "message": f"L2 = {L2:.5f} m < {st.L2_min:g} m"})
+        if L2 == L2 and L2 > st.L2_max:
+            out.append({"constraint": "L2_max", "value": L2, "limit": st.L2_max,
+                        "message": f"L2 = {L2:.5f} m > {st.L2_max:g} m"})
+        nc = len(self.conditions)
         for j, c in enumerate(self.conditions):
-            where = f"{c.temperature_C:g} degC, {c.frequency_Hz:g} Hz, {c.amplitude_m:g} m"
-            if self.rms[i, j] > st.rms_limit:
-                out.append(f"RMS {self.rms[i, j]:.4g} m/s^2 > {st.rms_limit:g} m/s^2 at {where}")
-            if self.orbit == "worst" and self.n_failed_starts[i, j] and self.status[i] == "ok":
-                out.append(f"{self.n_failed_starts[i, j]} of {self.n_starts[i, j]} starts failed at {where}")
+            where = {"temperature_C": c.temperature_C, "frequency_Hz": c.frequency_Hz, "amplitude_m": c.amplitude_m}
+            at = f"{c.temperature_C:g} degC, {c.frequency_Hz:g} Hz, {c.amplitude_m:g} m"
+            k = i * nc + j
+            if self.rides.status[k] != "ok":
+                out.append({"constraint": "condition_failed", "value": None, "limit": None, **where,
+                            "message": f"{at}: failed: {self.rides.message[k]}"})
+                continue
+            rms = self.orbits.rms_acceleration[self.orbits.of(i, j)]
+            for o, value in enumerate(rms):
+                if value > st.rms_limit:
+                    of = f" (orbit {o + 1} of {len(rms)})" if len(rms) > 1 else ""
+                    out.append({"constraint": "rms_limit", "value": float(value), "limit": st.rms_limit, **where,
+                                "orbit": o, "message": f"RMS = {value:.4g} m/s^2 > {st.rms_limit:g} m/s^2 at {at}{of}"})
+            failed = int(self.n_failed_starts[i, j])
+            if self.orbit == "worst" and failed:
+                why = ", ".join(self.failed_start_reasons(i, j))
+                out.append({"constraint": "failed_start", "value": failed, "limit": 0, **where,
+                            "message": f"{failed} of {int(self.n_starts[i, j])} starts failed at {at} ({why})"})
         return out
 
 

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, PAPER_OPTIMUM_DESIGN
-from ..model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, evaluate_designs, objectives
+from ..model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, evaluate_designs
 from . import StageError
 from .optimize import front_rows
 from .simulate import study_frames
@@ -64,40 +64,10 @@ def _design_rows(pareto, optimum, verify_front, front_points="all"):
     return df
 
 
-def from_rest_reading(result, settings):
-    """The paper's reading of a worst-reading result: each condition read on the orbit the start from rest
-    reached (the start from rest is one of the grid's, run with the same cap as in a from-rest study).
-
-    Parameters
-    ----------
-    result : StudyResult
-        Of ``orbit="worst"``.
-    settings : StudySettings
-        Objectives and limits.
-
-    Returns
-    -------
-    dict of ndarray
-        ``rms`` [m/s^2], ``side`` [N] (n, n_cond), NaN where the start from rest failed; ``stop`` (the
-        orbit rides a travel stop) and ``ok`` (n, n_cond) bool; ``f1``, ``f2``, ``max_rms`` (n,), NaN where it failed in some condition; ``feasible`` (n,).
-    """
-    o, k = result.orbits, result.rest_orbit
-    ok = k >= 0
-    pick = lambda a: np.where(ok, a[np.maximum(k, 0)], np.nan) if len(a) else np.full(k.shape, np.nan)
-    rms, side, stop = pick(o.rms_acceleration), pick(o.max_side_force), pick(o.stop_penetration) > 0
-    all_ok = ok.all(axis=1)
-    f1, f2 = (np.where(all_ok, v, np.nan) for v in objectives(rms, side, settings))
-    max_rms = np.where(all_ok, rms.max(axis=1), np.nan)
-    L2 = result.L2
-    with np.errstate(invalid="ignore"):
-        feasible = all_ok & (max_rms <= settings.rms_limit) & (L2 >= settings.L2_min) & (L2 <= settings.L2_max)
-    return {"rms": rms, "side": side, "stop": stop, "ok": ok, "f1": f1, "f2": f2, "max_rms": max_rms, "feasible": feasible}
-
-
 def _readings(result, resp, ctx):
     """``resp`` with both readings' objectives (:data:`READING_COLUMNS`) and, when the study reads from rest,
     its f1, f2, max_rms, feasible and per-condition RMS, side force and stop flag in that reading."""
-    rest = from_rest_reading(result, ctx.study)
+    rest = result.from_rest_reading()
     resp = resp.copy()
     for o in OBJECTIVES:
         resp[f"{o.name}_from_rest"], resp[f"{o.name}_worst"] = rest[o.name], getattr(result, o.name)

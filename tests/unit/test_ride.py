@@ -188,7 +188,8 @@ def test_study_figures_of_model_md_from_rest():
     assert r.f2 == pytest.approx([5429, 4905], abs=2)
     assert r.L2[0] == pytest.approx(0.12991, abs=1e-5)
     assert not r.feasible[0]  # L2 just under 0.13 m
-    assert r.violations(0) == ["L2 = 0.12991 m outside 0.13..0.19 m"] and r.feasible[1] and r.violations(1) == []
+    assert [v["message"] for v in r.violations(0)] == ["L2 = 0.12991 m < 0.13 m"]
+    assert r.violations(0)[0]["constraint"] == "L2_min" and r.feasible[1] and r.violations(1) == []
     assert r.rms.max(axis=1)[0] < 2.4
     opt_1hz = r.rides.stop_penetration.reshape(2, 9)[1, [0, 3, 6]]
     assert np.all((opt_1hz > 0.014) & (opt_1hz < 0.016))  # rides the rebound stop at 1 Hz
@@ -266,7 +267,7 @@ def test_damped_stops_keep_two_of_the_three_designs_in_reach_at_0p2m():
     assert worst.status[0] == "ok" and not worst.feasible[0]
     assert np.all((worst.n_failed_starts[0] >= 8) & (worst.n_failed_starts[0] < 15))
     assert set(worst.starts.status_code[worst.starts.orbit < 0]) == {ride.ARM_VERTICAL}
-    assert any("starts failed" in v for v in worst.violations(0))
+    assert any(v["constraint"] == "failed_start" and "starts failed" in v["message"] for v in worst.violations(0))
 
 
 def test_status_codes_are_stable_and_named():
