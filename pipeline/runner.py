@@ -110,13 +110,13 @@ def run_all(cfg: Config, force=False, log=print, jobs=None):
     """
     from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
-    jobs = cfg.run.jobs if jobs is None else int(jobs)
+    jobs = max(cfg.run.jobs if jobs is None else int(jobs), 1)
     needs = stage_dependencies()
     pending, done, running, failed = list(STAGES), set(), {}, None
-    with ThreadPoolExecutor(max_workers=max(jobs, 1)) as pool:
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
         while pending or running:
             ready = [s for s in pending if needs[s] <= done] if failed is None else []
-            for s in ready[:max(jobs, 1) - len(running)]:
+            for s in ready[:jobs - len(running)]:
                 pending.remove(s)
                 running[pool.submit(run_stage, s, cfg, log, not force)] = s
             if not running:

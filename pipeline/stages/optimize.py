@@ -207,9 +207,7 @@ def initial_population(start, pop_size, lower, upper, seed):
     rng = np.random.default_rng(seed)
     pad = lower + rng.random((pop_size - len(start), len(lower))) * (upper - lower)
     X = np.vstack([start, pad]) if len(start) else pad
-    cols = _integer_columns()
-    X[:, cols] = np.clip(np.round(X[:, cols]), np.ceil(lower[cols]), np.floor(upper[cols]))
-    return X
+    return make_repair(lower, upper)._do(None, X)  # n on its levels, as NSGA-II's repair puts it
 
 
 def run_nsga2(study, section, lower, upper, start=None, n_gen=None):

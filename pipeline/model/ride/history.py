@@ -37,14 +37,6 @@ class History:
             self.stats[rows, pos] = stats[has, j]
         self.count[idx] += nper
 
-    def states(self, idx, j):
-        """States after periods j (shape (len(idx), ...) of absolute period numbers)."""
-        return self.S[idx.reshape((-1,) + (1,) * (j.ndim - 1)), j % self.depth]
-
-    def rms(self, idx, j):
-        """Per-period RMS of periods j."""
-        return np.sqrt(self.stats[idx.reshape((-1,) + (1,) * (j.ndim - 1)), j % self.depth, S_MEANSQ])
-
 
 def orbit_checks(hist, idx, P, settings):
     """Convergence test of every orbit length 1..max_orbit for rows idx (compiled: :func:`_orbit_checks`).

@@ -92,7 +92,7 @@ class Integrator:
         tag = _source_hash(sources + (inspect.getmodule(_advance),)) if cache else "nocache"
         ns = dict(globals())
         ns["forces"] = forces
-        for name in ("_rk4", "_substeps", "_step"):
+        for name in ("_rk4", "_substeps", "_nested_substeps", "_step"):
             ns[name] = _compile(globals()[name], ns, tag, cache)
         self.advance = _compile(_advance, ns, tag, cache)
         self.trajectory = _compile(_trajectory, ns, tag, cache)
@@ -201,6 +201,17 @@ def _phase_table(N):
 
 
 @register_jitable
+def _substep_phases(sn0, cs0, ch, sh, last, sn_end, cs_end):
+    """Road phase (sin, cos) half a substep and a substep on from (sn0, cs0), by rotation through
+    half a substep (cos ch, sin sh); the last substep ends exactly on (sn_end, cs_end)."""
+    snh = sn0 * ch + cs0 * sh
+    csh = cs0 * ch - sn0 * sh
+    if last:
+        return snh, csh, sn_end, cs_end
+    return snh, csh, snh * ch + csh * sh, csh * ch - snh * sh
+
+
+@register_jitable
 def _phase_tables(nsteps):
     """The phase table of every distinct step count of ``nsteps``: (tables, slot of each row).
 
@@ -229,7 +240,7 @@ def _phase_tables(nsteps):
 
 
 # -- templates: compiled per force law by Integrator, never called as Python --------------
-# ``forces``, ``_rk4``, ``_substeps`` and ``_step`` are bound in each copy's namespace.
+# ``forces`` and the templates ``_rk4``, ``_substeps``, ``_nested_substeps``, ``_step`` are bound in each copy's namespace.
 
 def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tab_lnp):
     """One classical RK4 step from (xs, vs), whose forces f0 are known, to the road phases (sin, cos) given.
@@ -279,10 +290,11 @@ def _step(s, xs, vs, dt, f0, ph, nsub, nstiff, p, tab_lnp, st):
     """
     xn, vn, code, need, sq = _rk4(xs, vs, dt, f0, ph[2 * s + 1, 0], ph[2 * s + 1, 1],  # noqa: F821
                                   ph[2 * s + 2, 0], ph[2 * s + 2, 1], p, tab_lnp)
+    sn0, cs0, sn1, cs1 = ph[2 * s, 0], ph[2 * s, 1], ph[2 * s + 2, 0], ph[2 * s + 2, 1]
     if code != OK:
-        return _substeps(xs, vs, dt, f0, ph[2 * s, 0], ph[2 * s, 1], ph[2 * s + 2, 0], ph[2 * s + 2, 1],  # noqa: F821
-                         max(nsub, SUBSTEPS), 1, p, tab_lnp, st)
-    f1 = forces(ph[2 * s + 2, 0], ph[2 * s + 2, 1], xn, vn, p, tab_lnp)  # noqa: F821
+        return _substeps(xs, vs, dt, f0, sn0, cs0, sn1, cs1, max(nsub, SUBSTEPS), SUBSTEP,  # noqa: F821
+                         p, tab_lnp, st)
+    f1 = forces(sn1, cs1, xn, vn, p, tab_lnp)  # noqa: F821
     if f1[F_CODE] != OK:
         return xn, vn, f1[F_CODE], f1
     need = max(need, f1[F_STIFF])
@@ -292,41 +304,49 @@ def _step(s, xs, vs, dt, f0, ph, nsub, nstiff, p, tab_lnp, st):
         st[R_SQ] += sq
         _sample(st, f1, MAIN_STEP)
         return xn, vn, OK, f1
-    if need == STIFF:
-        outer, inner = nstiff, 1
-    elif nstiff < nsub:
-        outer, inner = nstiff, (nsub + nstiff - 1) // nstiff
-    else:
-        outer, inner = nsub, 1
-    return _substeps(xs, vs, dt, f0, ph[2 * s, 0], ph[2 * s, 1], ph[2 * s + 2, 0], ph[2 * s + 2, 1],  # noqa: F821
-                     outer, inner, p, tab_lnp, st)
+    if need == STIFF or nstiff >= nsub:
+        return _substeps(xs, vs, dt, f0, sn0, cs0, sn1, cs1, nstiff if need == STIFF else nsub, SUBSTEP,  # noqa: F821
+                         p, tab_lnp, st)
+    return _nested_substeps(xs, vs, dt, f0, sn0, cs0, sn1, cs1, nstiff, (nsub + nstiff - 1) // nstiff,  # noqa: F821
+                            p, tab_lnp, st)
 
 
-def _substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, inner, p, tab_lnp, st):
+def _substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, code, p, tab_lnp, st):
     """A step of dt from road phase (sn0, cs0) to (sn_end, cs_end) in m equal substeps.
 
-    With ``inner`` > 1, a substep that touches a fine piece, straddles a
-    sharp change of piece or has a trial stage out of the reach is redone in
-    ``inner`` substeps of its own. The road's phase at the half substeps
-    comes from rotating the start through half a substep at a time. Returns
-    (xs, vs, code, f) as :func:`_step`.
+    Each substep's end sample goes into ``st`` with the spacing code
+    ``code``; the road's phase at the half substeps comes from rotating the
+    start through half a substep at a time. Returns (xs, vs, code, f) as
+    :func:`_step`.
     """
     hs = dt / m
     ch = np.cos(0.5 * p[C_OMEGA] * hs)
     sh = np.sin(0.5 * p[C_OMEGA] * hs)
-    hi = hs / inner
-    chi = np.cos(0.5 * p[C_OMEGA] * hi)
-    shi = np.sin(0.5 * p[C_OMEGA] * hi)
     f = f0
     for j in range(m):
-        snh = sn0 * ch + cs0 * sh
-        csh = cs0 * ch - sn0 * sh
-        if j == m - 1:
-            sn1 = sn_end
-            cs1 = cs_end
-        else:
-            sn1 = snh * ch + csh * sh
-            cs1 = csh * ch - snh * sh
+        snh, csh, sn1, cs1 = _substep_phases(sn0, cs0, ch, sh, j == m - 1, sn_end, cs_end)
+        xs, vs, status, need, sq = _rk4(xs, vs, hs, f, snh, csh, sn1, cs1, p, tab_lnp)  # noqa: F821
+        sn0 = sn1
+        cs0 = cs1
+        if status != OK:
+            return xs, vs, status, f
+        f = forces(sn1, cs1, xs, vs, p, tab_lnp)  # noqa: F821
+        if f[F_CODE] != OK:
+            return xs, vs, f[F_CODE], f
+        st[R_SQ] += sq
+        _sample(st, f, code)
+    return xs, vs, OK, f
+
+
+def _nested_substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, inner, p, tab_lnp, st):
+    """:func:`_substeps` in m substeps, of which each that touches a fine piece, straddles a sharp change
+    of piece or has a trial stage out of the reach is redone in ``inner`` substeps of its own."""
+    hs = dt / m
+    ch = np.cos(0.5 * p[C_OMEGA] * hs)
+    sh = np.sin(0.5 * p[C_OMEGA] * hs)
+    f = f0
+    for j in range(m):
+        snh, csh, sn1, cs1 = _substep_phases(sn0, cs0, ch, sh, j == m - 1, sn_end, cs_end)
         xn, vn, code, need, sq = _rk4(xs, vs, hs, f, snh, csh, sn1, cs1, p, tab_lnp)  # noqa: F821
         if code == OK:
             fn = forces(sn1, cs1, xn, vn, p, tab_lnp)  # noqa: F821
@@ -335,32 +355,12 @@ def _substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, inner, p, tab_lnp, st
             need = max(need, fn[F_STIFF])
             if fn[F_REGIME] != f[F_REGIME]:
                 need = _across_pieces(f[F_REGIME], fn[F_REGIME], need)
-        if inner > 1 and (code != OK or need == FINE):
-            # the substep again in inner ones, from its start
-            a0 = sn0
-            b0 = cs0
-            for i in range(inner):
-                ah = a0 * chi + b0 * shi
-                bh = b0 * chi - a0 * shi
-                if i == inner - 1:
-                    a1 = sn1
-                    b1 = cs1
-                else:
-                    a1 = ah * chi + bh * shi
-                    b1 = bh * chi - ah * shi
-                xs, vs, code, need, sq = _rk4(xs, vs, hi, f, ah, bh, a1, b1, p, tab_lnp)  # noqa: F821
-                a0 = a1
-                b0 = b1
-                if code != OK:
-                    return xs, vs, code, f
-                f = forces(a1, b1, xs, vs, p, tab_lnp)  # noqa: F821
-                if f[F_CODE] != OK:
-                    return xs, vs, f[F_CODE], f
-                st[R_SQ] += sq
-                _sample(st, f, FINE_SUBSTEP)
-        else:
+        if code != OK or need == FINE:  # the substep again in inner ones, from its start
+            xs, vs, code, f = _substeps(xs, vs, hs, f, sn0, cs0, sn1, cs1, inner, FINE_SUBSTEP,  # noqa: F821
+                                        p, tab_lnp, st)
             if code != OK:
                 return xs, vs, code, f
+        else:
             xs = xn
             vs = vn
             f = fn
