@@ -424,6 +424,8 @@ class ComposedSurrogate(_RegimeBase):
     def _predict_parts(self, X, with_std):
         out = [p.regime_predictions(X, with_std) for p in self._parts]
         calm, stop, P = (np.column_stack([o[i] for o in out]) for i in range(3))
+        if self.regime_reading == "likeliest" and not with_std:  # the optimizer's hot path: one composition
+            return self.composition(np.where(P > 0.5, stop, calm)), P.max(axis=1), None
         mean, var = self._expected(calm, stop, P, self.regime_reading)
         std = None
         if with_std:  # + the Kriging errors of the conditions, taken as fully correlated: an upper bound, first order
