@@ -7,7 +7,8 @@ reading: ``from_rest`` (one simulation per condition) and ``worst`` (the grid
 of starts of each condition, 15 by default, grouped into orbits). Prints wall
 and CPU times, the starts that never became periodic and the share of the
 worst reading's work they take (re-run alone), how many designs have more
-than one steady state, and, in this process, a plain ``scipy.integrate.solve_ivp``
+than one steady state, the from_rest work again with the exact linkage law at
+every stage (``law_table`` off: the baseline of the spline tables), and, in this process, a plain ``scipy.integrate.solve_ivp``
 (RK45, rtol 1e-6) loop on a subset of the same simulations from rest: the
 per-process ratio and the largest RMS difference.
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import copy
 import dataclasses
 import os
 import time
@@ -72,7 +74,7 @@ def nonperiodic_rerun(X, ctx, parts, batch_size):
     d = np.array([X[i] for i, _ in rows])
     c = [conds[j] for _, j in rows]
     cases = ride.build_cases(*d.T, [x.temperature_C for x in c], [x.frequency_Hz for x in c],
-                             [x.amplitude_m for x in c], ctx.params, eos=ctx.eos)
+                             [x.amplitude_m for x in c], ctx.params, eos=ctx.eos, law_table=ctx.ride.law_table)
     t0 = time.process_time()
     ride.steady_states(cases, ctx.ride, y0=np.array(y0), max_time=np.array(cap))
     return time.process_time() - t0, len(rows)
@@ -140,6 +142,9 @@ def main():
                                for i in range(args.jobs))
 
     wall_rest, rest = run_mode(X, ctx, "from_rest", bs, args.jobs)
+    exact = copy.copy(ctx)
+    exact.ride = dataclasses.replace(ctx.ride, law_table=False)
+    wall_exact, rest_exact = run_mode(X, exact, "from_rest", bs, args.jobs)
     wall_worst, worst = run_mode(X, ctx, "worst", bs, args.jobs)
     r = ctx.ride
     print(f"designs x conditions: {len(X)} x {nc}; {n_starts} starts per condition in the worst reading; "
@@ -148,6 +153,13 @@ def main():
           f"orbits, early assignment {'on' if r.early_assignment else 'off'}")
     cpu_rest = report_mode("from_rest", wall_rest, rest, len(X) * nc, args.jobs)
     cpu_worst = report_mode("worst", wall_worst, worst, len(X) * nc * n_starts, args.jobs)
+    cpu_exact = sum(p["cpu"] for p in rest_exact)
+    diff = np.abs(np.concatenate([p["rms"] for p in rest]) / np.concatenate([p["rms"] for p in rest_exact]) - 1.0)
+    print(f"from_rest with the exact linkage law at every stage (ride law_table off): {wall_exact:7.2f} s wall, "
+          f"{cpu_exact:7.1f} s CPU; the tables take {1.0 - cpu_rest / cpu_exact:.0%} off the CPU time "
+          f"(ratio {cpu_exact / cpu_rest:.2f} x); RMS the same to 1e-6 in {(diff <= 1e-6).mean():.1%} of the "
+          f"conditions (median difference {np.nanmedian(diff):.1e}; the others are chaotic or on a basin's edge, "
+          f"which any change of the numerics moves)")
 
     methods = collections.Counter(np.concatenate([p["starts"].method for p in worst]))
     t_np, n_np = nonperiodic_rerun(X, ctx, worst, bs)

@@ -47,6 +47,7 @@ model:
     start_travel: [-1.0, -0.5, 0.0, 0.25, 0.5]  # starts' wheel travel, fractions of the travel to the stop (-1: L_RE)
     start_velocity: [-0.5, 0.0, 0.5]  # starts' body velocity x_s'(0) [m/s]; each travel x each velocity (MODEL.md 6.1)
     start_max_time_s: 150.0  # cap on simulated time of every start but rest [s]
+    law_table: true       # linkage's part of the force law from per-design splines (exact to 1e-9); false: exact at every stage
 
 study:
   temperatures_C: [20, 70, 120]

@@ -73,7 +73,8 @@ class RunSection(_Section):
 _RIDE_FIELDS = {"max_step_s": "max_step", "min_steps_per_period": "min_steps_per_period", "max_time_s": "max_time",
                 "max_orbit": "max_orbit", "window_orbits": "window_orbits", "rms_rtol": "rms_rtol",
                 "state_tol": "state_tol", "shooting": "shooting", "start_travel": "start_travel",
-                "start_velocity": "start_velocity", "start_max_time_s": "start_max_time"}
+                "start_velocity": "start_velocity", "start_max_time_s": "start_max_time",
+                "law_table": "law_table"}
 _RIDE = RideSettings()
 _STUDY = StudySettings(conditions=())
 
@@ -93,6 +94,7 @@ class RideSection(_Section):
     start_travel: tuple[float, ...] = _RIDE.start_travel  # fractions of the travel to the stop on that side
     start_velocity: tuple[float, ...] = _RIDE.start_velocity  # body velocity x_s'(0) [m/s]
     start_max_time_s: float = Field(_RIDE.start_max_time, gt=0)  # cap of every start but rest [s]
+    law_table: bool = _RIDE.law_table  # the linkage's part of the law from per-design splines (exact to 1e-9)
 
     @field_validator("start_travel", "start_velocity")
     @classmethod

@@ -74,17 +74,18 @@ def pressure_ideal(V, P0, V0, exponent):
 
 
 @register_jitable
-def table_pressure(v, ln_v0, d_ln_v, ln_p):
+def table_pressure(v, ln_v0, d_ln_v, ln_p, npts):
     """Pressure [Pa] at molar volume v [m^3/kmol] from a tabulated ln P (scalar, compiled code).
 
-    ``ln P`` is linear in ``ln v`` between the points ``ln_v0 + j d_ln_v`` of
-    a :class:`ReferenceTable` (its ``ln_p`` row); NaN outside the table.
+    ``ln P`` is linear in ``ln v`` between the npts points ``ln_v0 + j d_ln_v``
+    of a :class:`ReferenceTable` (the first npts entries of ``ln_p``); NaN
+    outside the table.
     """
     u = (np.log(v) - ln_v0) / d_ln_v  # position in table steps
-    npts = ln_p.shape[0]
-    if u < 0.0 or u > npts - 1.0:
+    n = int(npts)
+    if u < 0.0 or u > n - 1.0:
         return np.nan
-    j = min(int(u), npts - 2)
+    j = min(int(u), n - 2)
     fr = u - j
     return np.exp(ln_p[j] * (1.0 - fr) + ln_p[j + 1] * fr)
 

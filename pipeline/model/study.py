@@ -354,7 +354,7 @@ def evaluate_designs(designs, settings: StudySettings, params: ISUParameters, eo
     A = np.array([c.amplitude_m for c in settings.conditions])
     rep = lambda col: np.repeat(d[:, col], nc)
     cases = build_cases(rep(0), rep(1), rep(2), rep(3), rep(4), np.tile(T, n), np.tile(f, n), np.tile(A, n),
-                        params, eos=eos)
+                        params, eos=eos, law_table=ride_settings.law_table)
     if settings.orbit == "worst":
         w0, v0, rest = ride_settings.start_states(params.L_JA, params.L_RE)
     else:

@@ -9,9 +9,10 @@ from .. import damper as _damper
 from .. import gas as _gas
 from ..kinematics import Geometry
 from ..parameters import EOS_CHOICES, ISUParameters
+from .law_table import add_linkage_tables
 from .columns import (C_A, C_A0, C_AMP, C_AO, C_B, C_B0, C_C, C_CCOMP, C_CPHI, C_CREB, C_CSTOP, C_DSTOP, C_EOS, C_G,
                       C_GAMMA, C_H, C_IL1, C_IMS, C_INMOL, C_KSTOP, C_L1, C_L2, C_L3, C_LJA, C_LRE, C_MS, C_MU, C_NMOL, C_OMEGA, C_P0, C_R,
-                      C_R1S, C_SPHI, C_T, C_TAB, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST, N_COLS)
+                      C_R1S, C_SPHI, C_T, C_TAB, C_TABN, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST, N_COLS)
 
 
 @dataclass
@@ -23,7 +24,10 @@ class Cases:
     P : ndarray, shape (m, N_COLS)
         Parameter rows (:data:`~.columns.COLUMNS`).
     tables : ndarray, shape (n_tables, n_points)
-        ln P of the reference-EOS tables (one dummy row when none is used).
+        The force law's tables, rows padded to the longest: ln P of the
+        reference-EOS tables (column ``TAB`` of a row names its table), then
+        the linkage tables (:mod:`.law_table`, column ``LAW``); one dummy row
+        when there are none.
     status, message : ndarray of str, shape (m,)
         ``"ok"``, or ``"failed"`` with the reason, for designs rejected before
         integration (the driver gives them ``INVALID_DESIGN``).
@@ -44,7 +48,8 @@ class Cases:
                      frequency=self.frequency[idx], amplitude=self.amplitude[idx])
 
 
-def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: ISUParameters, eos="bb"):
+def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: ISUParameters, eos="bb",
+                law_table=True):
     """Parameter rows for simulations given elementwise (all arrays broadcast).
 
     Designs the linkage cannot represent at all (the arm too short to reach
@@ -61,6 +66,10 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
     params : ISUParameters
     eos : str
         Equation of state, one of :data:`~pipeline.model.parameters.EOS_CHOICES`.
+    law_table : bool
+        Tabulate the linkage's part of the force law per design and
+        temperature (:mod:`.law_table`; results agree with the exact law's to
+        the integrator's round-off on periodic orbits); False evaluates it exactly at every stage.
     """
     if eos not in EOS_CHOICES:
         raise ValueError(f"eos={eos!r}: allowed {', '.join(EOS_CHOICES)}")
@@ -111,6 +120,7 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
     P[:, C_IL1] = 1.0 / P[:, C_L1]
     P[:, C_INMOL] = 1.0 / P[:, C_NMOL]
     P[:, C_IMS] = 1.0 / P[:, C_MS]
+    tables = add_linkage_tables(P, tables, (status == "ok") & law_table)
     return Cases(P=P, tables=tables, status=status, message=message, frequency=f, amplitude=A)
 
 
@@ -131,4 +141,5 @@ def _fill_gas(P, T_C, eos, params):
             P[rows, C_TAB] = len(tables) - 1
             P[rows, C_TLNV0] = tab.ln_v[0]
             P[rows, C_TDLNV] = tab.ln_v[1] - tab.ln_v[0]
+            P[rows, C_TABN] = tab.ln_p.size
     return np.array(tables) if tables else np.zeros((1, 2))

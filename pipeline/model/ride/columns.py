@@ -33,6 +33,11 @@ COLUMNS = (
     ("TAB", "row of the reference-EOS table"),
     ("TLNV0", "ln of the table's first molar volume [ln(m^3/kmol)]"),
     ("TDLNV", "spacing of the table in ln v [-]"),
+    ("TABN", "points of the reference-EOS table"),
+    ("LAW", "row of the linkage table (-1: none, the exact law everywhere)"),
+    ("LAWW0", "wheel travel at the linkage table's first knot [m]"),
+    ("LAWIH", "1 / knot spacing of the linkage table [1/m]"),
+    ("LAWN", "intervals of the linkage table"),
     ("CCOMP", "damping coefficient in compression [N s^2/m^2]"),
     ("CREB", "damping coefficient in rebound [N s^2/m^2]"),
     ("MU", "piston/cylinder friction coefficient [-]"),
@@ -54,7 +59,7 @@ COLUMNS = (
 )
 N_COLS = len(COLUMNS)
 (C_L1, C_L2, C_L3, C_H, C_XST, C_R1S, C_AO, C_VST, C_NMOL, C_T, C_P0, C_V0, C_EOS, C_GAMMA,
- C_A0, C_B0, C_A, C_B, C_C, C_R, C_TAB, C_TLNV0, C_TDLNV, C_CCOMP, C_CREB, C_MU, C_MS, C_G,
+ C_A0, C_B0, C_A, C_B, C_C, C_R, C_TAB, C_TLNV0, C_TDLNV, C_TABN, C_LAW, C_LAWW0, C_LAWIH, C_LAWN, C_CCOMP, C_CREB, C_MU, C_MS, C_G,
  C_KSTOP, C_CSTOP, C_DSTOP, C_LJA, C_LRE, C_AMP, C_OMEGA, C_SPHI, C_CPHI, C_IL1, C_INMOL, C_IMS) = range(N_COLS)
 
 #: Per-period statistics the kernel writes (the last axis of ``stats``).

@@ -59,7 +59,7 @@ SOURCE_HASH_CHARS = 12  # Hex digits of the sources' hash in the cache files' na
 class Integrator:
     """Compiled RK4 stepping and period driver around a force law.
 
-    ``forces(sin_phase, cos_phase, xs, vs, p, tab_lnp)`` must be a numba
+    ``forces(sin_phase, cos_phase, xs, vs, p, tables)`` must be a numba
     dispatcher returning (acc, F_cs, w, F_k, F_c, G, F_stop, code, regime,
     stiff) like :func:`~.forces.isu_law`, the road's phase 2 pi f t given by
     its sine and cosine: ``code`` != OK for a state the model cannot
@@ -81,9 +81,9 @@ class Integrator:
     Attributes
     ----------
     advance : numba dispatcher
-        ``advance(Y, P, nper, nsteps, nsub, nstiff, tab_lnp, stats, Yend, status)``, see :func:`_advance`.
+        ``advance(Y, P, nper, nsteps, nsub, nstiff, tables, stats, Yend, status)``, see :func:`_advance`.
     trajectory : numba dispatcher
-        ``trajectory(y0, p, nsteps, nper, nsub, nstiff, tab_lnp) -> (out, code)``, see :func:`_trajectory`.
+        ``trajectory(y0, p, nsteps, nper, nsub, nstiff, tables) -> (out, code)``, see :func:`_trajectory`.
     """
 
     def __init__(self, forces, sources=None):
@@ -96,6 +96,11 @@ class Integrator:
             ns[name] = _compile(globals()[name], ns, tag, cache)
         self.advance = _compile(_advance, ns, tag, cache)
         self.trajectory = _compile(_trajectory, ns, tag, cache)
+
+
+def compiled(template, namespace, sources):
+    """``template`` compiled with the globals ``namespace``, cached on disk under the hash of ``sources``."""
+    return _compile(template, namespace, _source_hash(tuple(sources)), True)
 
 
 def _source_hash(modules):
@@ -213,7 +218,7 @@ def _substep_phases(sn0, cs0, ch, sh, last, sn_end, cs_end):
 
 @register_jitable
 def _phase_tables(nsteps):
-    """The phase table of every distinct step count of ``nsteps``: (tables, slot of each row).
+    """The phase table of every distinct step count of ``nsteps``: (phase tables, slot of each row).
 
     A batch mixes frequencies row by row; tabulating each count once spares
     the sines and cosines of a table per row and call.
@@ -233,16 +238,16 @@ def _phase_tables(nsteps):
     longest = 1
     for u in range(nu):
         longest = max(longest, counts[u])
-    tables = np.zeros((max(nu, 1), 2 * longest + 1, 2))
+    ph = np.zeros((max(nu, 1), 2 * longest + 1, 2))
     for u in range(nu):
-        tables[u, :2 * counts[u] + 1] = _phase_table(counts[u])
-    return tables, slot
+        ph[u, :2 * counts[u] + 1] = _phase_table(counts[u])
+    return ph, slot
 
 
 # -- templates: compiled per force law by Integrator, never called as Python --------------
 # ``forces`` and the templates ``_rk4``, ``_substeps``, ``_nested_substeps``, ``_step`` are bound in each copy's namespace.
 
-def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tab_lnp):
+def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tables):
     """One classical RK4 step from (xs, vs), whose forces f0 are known, to the road phases (sin, cos) given.
 
     (snh, csh) is the road's phase half a step on, (sn1, cs1) a step on.
@@ -253,15 +258,15 @@ def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tab_lnp):
     """
     a1 = f0[F_ACC]
     h2 = 0.5 * dt
-    s2 = forces(snh, csh, xs + h2 * vs, vs + h2 * a1, p, tab_lnp)  # noqa: F821 (bound by Integrator)
+    s2 = forces(snh, csh, xs + h2 * vs, vs + h2 * a1, p, tables)  # noqa: F821 (bound by Integrator)
     if s2[F_CODE] != OK:
         return xs, vs, s2[F_CODE], FINE, 0.0
     v2 = vs + h2 * a1
-    s3 = forces(snh, csh, xs + h2 * v2, vs + h2 * s2[F_ACC], p, tab_lnp)  # noqa: F821
+    s3 = forces(snh, csh, xs + h2 * v2, vs + h2 * s2[F_ACC], p, tables)  # noqa: F821
     if s3[F_CODE] != OK:
         return xs, vs, s3[F_CODE], FINE, 0.0
     v3 = vs + h2 * s2[F_ACC]
-    s4 = forces(sn1, cs1, xs + dt * v3, vs + dt * s3[F_ACC], p, tab_lnp)  # noqa: F821
+    s4 = forces(sn1, cs1, xs + dt * v3, vs + dt * s3[F_ACC], p, tables)  # noqa: F821
     if s4[F_CODE] != OK:
         return xs, vs, s4[F_CODE], FINE, 0.0
     v4 = vs + dt * s3[F_ACC]
@@ -275,7 +280,7 @@ def _rk4(xs, vs, dt, f0, snh, csh, sn1, cs1, p, tab_lnp):
     return xn, vn, OK, need, sq
 
 
-def _step(s, xs, vs, dt, f0, ph, nsub, nstiff, p, tab_lnp, st):
+def _step(s, xs, vs, dt, f0, ph, nsub, nstiff, p, tables, st):
     """Step s of a period (dt, phase table ph) from (xs, vs) with forces f0; every end sample goes into ``st``.
 
     The step is redone in ``nstiff`` substeps when it touches a stiff piece
@@ -289,12 +294,12 @@ def _step(s, xs, vs, dt, f0, ph, nsub, nstiff, p, tab_lnp, st):
     stages leave the reach; f the forces at the end.
     """
     xn, vn, code, need, sq = _rk4(xs, vs, dt, f0, ph[2 * s + 1, 0], ph[2 * s + 1, 1],  # noqa: F821
-                                  ph[2 * s + 2, 0], ph[2 * s + 2, 1], p, tab_lnp)
+                                  ph[2 * s + 2, 0], ph[2 * s + 2, 1], p, tables)
     sn0, cs0, sn1, cs1 = ph[2 * s, 0], ph[2 * s, 1], ph[2 * s + 2, 0], ph[2 * s + 2, 1]
     if code != OK:
         return _substeps(xs, vs, dt, f0, sn0, cs0, sn1, cs1, max(nsub, SUBSTEPS), SUBSTEP,  # noqa: F821
-                         p, tab_lnp, st)
-    f1 = forces(sn1, cs1, xn, vn, p, tab_lnp)  # noqa: F821
+                         p, tables, st)
+    f1 = forces(sn1, cs1, xn, vn, p, tables)  # noqa: F821
     if f1[F_CODE] != OK:
         return xn, vn, f1[F_CODE], f1
     need = max(need, f1[F_STIFF])
@@ -306,12 +311,12 @@ def _step(s, xs, vs, dt, f0, ph, nsub, nstiff, p, tab_lnp, st):
         return xn, vn, OK, f1
     if need == STIFF or nstiff >= nsub:
         return _substeps(xs, vs, dt, f0, sn0, cs0, sn1, cs1, nstiff if need == STIFF else nsub, SUBSTEP,  # noqa: F821
-                         p, tab_lnp, st)
+                         p, tables, st)
     return _nested_substeps(xs, vs, dt, f0, sn0, cs0, sn1, cs1, nstiff, (nsub + nstiff - 1) // nstiff,  # noqa: F821
-                            p, tab_lnp, st)
+                            p, tables, st)
 
 
-def _substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, code, p, tab_lnp, st):
+def _substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, code, p, tables, st):
     """A step of dt from road phase (sn0, cs0) to (sn_end, cs_end) in m equal substeps.
 
     Each substep's end sample goes into ``st`` with the spacing code
@@ -325,12 +330,12 @@ def _substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, code, p, tab_lnp, st)
     f = f0
     for j in range(m):
         snh, csh, sn1, cs1 = _substep_phases(sn0, cs0, ch, sh, j == m - 1, sn_end, cs_end)
-        xs, vs, status, need, sq = _rk4(xs, vs, hs, f, snh, csh, sn1, cs1, p, tab_lnp)  # noqa: F821
+        xs, vs, status, need, sq = _rk4(xs, vs, hs, f, snh, csh, sn1, cs1, p, tables)  # noqa: F821
         sn0 = sn1
         cs0 = cs1
         if status != OK:
             return xs, vs, status, f
-        f = forces(sn1, cs1, xs, vs, p, tab_lnp)  # noqa: F821
+        f = forces(sn1, cs1, xs, vs, p, tables)  # noqa: F821
         if f[F_CODE] != OK:
             return xs, vs, f[F_CODE], f
         st[R_SQ] += sq
@@ -338,7 +343,7 @@ def _substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, code, p, tab_lnp, st)
     return xs, vs, OK, f
 
 
-def _nested_substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, inner, p, tab_lnp, st):
+def _nested_substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, inner, p, tables, st):
     """:func:`_substeps` in m substeps, of which each that touches a fine piece, straddles a sharp change
     of piece or has a trial stage out of the reach is redone in ``inner`` substeps of its own."""
     hs = dt / m
@@ -347,9 +352,9 @@ def _nested_substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, inner, p, tab_
     f = f0
     for j in range(m):
         snh, csh, sn1, cs1 = _substep_phases(sn0, cs0, ch, sh, j == m - 1, sn_end, cs_end)
-        xn, vn, code, need, sq = _rk4(xs, vs, hs, f, snh, csh, sn1, cs1, p, tab_lnp)  # noqa: F821
+        xn, vn, code, need, sq = _rk4(xs, vs, hs, f, snh, csh, sn1, cs1, p, tables)  # noqa: F821
         if code == OK:
-            fn = forces(sn1, cs1, xn, vn, p, tab_lnp)  # noqa: F821
+            fn = forces(sn1, cs1, xn, vn, p, tables)  # noqa: F821
             if fn[F_CODE] != OK:
                 return xn, vn, fn[F_CODE], fn
             need = max(need, fn[F_STIFF])
@@ -357,7 +362,7 @@ def _nested_substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, inner, p, tab_
                 need = _across_pieces(f[F_REGIME], fn[F_REGIME], need)
         if code != OK or need == FINE:  # the substep again in inner ones, from its start
             xs, vs, code, f = _substeps(xs, vs, hs, f, sn0, cs0, sn1, cs1, inner, FINE_SUBSTEP,  # noqa: F821
-                                        p, tab_lnp, st)
+                                        p, tables, st)
             if code != OK:
                 return xs, vs, code, f
         else:
@@ -371,7 +376,7 @@ def _nested_substeps(xs, vs, dt, f0, sn0, cs0, sn_end, cs_end, m, inner, p, tab_
     return xs, vs, OK, f
 
 
-def _advance(Y, P, nper, nsteps, nsub, nstiff, tab_lnp, stats, Yend, status):
+def _advance(Y, P, nper, nsteps, nsub, nstiff, tables, stats, Yend, status):
     """Integrate each simulation ``nper[i]`` forcing periods from phase 0.
 
     Parameters
@@ -386,8 +391,8 @@ def _advance(Y, P, nper, nsteps, nsub, nstiff, tab_lnp, stats, Yend, status):
         Substeps of a step that straddles a change of the law's piece or
         touches a piece that needs fine substeps, and of a step that touches
         a stiff piece (1: none).
-    tab_lnp : ndarray, shape (n_tables, n_points)
-        ln P of the reference-EOS tables (a dummy row when none is used).
+    tables : ndarray, shape (n_tables, n_points)
+        The force law's tables (for the ISU, :attr:`~.cases.Cases.tables`; a dummy row when none is used).
     stats : ndarray, shape (n, max(nper), N_STATS)
         Per-period statistics (output).
     Yend : ndarray, shape (n, max(nper), 2)
@@ -410,7 +415,7 @@ def _advance(Y, P, nper, nsteps, nsub, nstiff, tab_lnp, stats, Yend, status):
         dt = 2.0 * np.pi / p[C_OMEGA] / N
         xs = Y[i, 0]
         vs = Y[i, 1]
-        f = forces(0.0, 1.0, xs, vs, p, tab_lnp)  # noqa: F821
+        f = forces(0.0, 1.0, xs, vs, p, tables)  # noqa: F821
         if f[F_CODE] != OK:
             status[i] = f[F_CODE]
             continue
@@ -418,7 +423,7 @@ def _advance(Y, P, nper, nsteps, nsub, nstiff, tab_lnp, stats, Yend, status):
         for k in range(nper[i]):
             _period_start(st, f)
             for s in range(N):
-                xs, vs, code, f = _step(s, xs, vs, dt, f, ph, m, ms, p, tab_lnp, st)  # noqa: F821
+                xs, vs, code, f = _step(s, xs, vs, dt, f, ph, m, ms, p, tables, st)  # noqa: F821
                 if code != OK:
                     status[i] = code
                     break
@@ -439,7 +444,7 @@ def _advance(Y, P, nper, nsteps, nsub, nstiff, tab_lnp, stats, Yend, status):
         Y[i, 1] = vs
 
 
-def _trajectory(y0, p, nsteps, nper, nsub, nstiff, tab_lnp):
+def _trajectory(y0, p, nsteps, nper, nsub, nstiff, tables):
     """Time history of one simulation over ``nper`` periods from state y0 at phase 0.
 
     Returns an array of shape (nper * nsteps + 1, 9): t, x_s, x_s', w, acc,
@@ -452,7 +457,7 @@ def _trajectory(y0, p, nsteps, nper, nsub, nstiff, tab_lnp):
     st = np.zeros(N_RUN)
     xs = y0[0]
     vs = y0[1]
-    f = forces(0.0, 1.0, xs, vs, p, tab_lnp)  # noqa: F821
+    f = forces(0.0, 1.0, xs, vs, p, tables)  # noqa: F821
     code = f[F_CODE]
     for k in range(nper * nsteps + 1):
         out[k, 0] = k * dt
@@ -468,5 +473,5 @@ def _trajectory(y0, p, nsteps, nper, nsub, nstiff, tab_lnp):
         out[k, 8] = f[F_G]
         if k == nper * nsteps:
             break
-        xs, vs, code, f = _step(k % nsteps, xs, vs, dt, f, ph, nsub, nstiff, p, tab_lnp, st)  # noqa: F821
+        xs, vs, code, f = _step(k % nsteps, xs, vs, dt, f, ph, nsub, nstiff, p, tables, st)  # noqa: F821
     return out, code

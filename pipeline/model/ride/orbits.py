@@ -337,7 +337,7 @@ def basins(design, temperature_C, frequency, amplitude, params, eos="bb", ride_s
     frac_t, vel = np.asarray(travel_grid, dtype=float), np.asarray(velocity_grid, dtype=float)
     w_all, v_all, rest = grid.start_states(params.L_JA, params.L_RE)
     cases = build_cases(design["L1"], design["L3"], design["Dz"], design["Dd"], design["n"], temperature_C,
-                        frequency, amplitude, params, eos=eos)
+                        frequency, amplitude, params, eos=eos, law_table=ride_settings.law_table)
     out = condition_orbits(cases, ride_settings, w_all, v_all, rest, np.array([0]), np.array([0]))
     t_pos = np.searchsorted(grid.start_travel, frac_t)
     v_pos = np.searchsorted(grid.start_velocity, vel)

@@ -137,6 +137,13 @@ class RideSettings:
         cascade, assigned to a period-8 orbit they pass near, which without
         it stay non-periodic to their cap or find its neighbour); on the
         tests' designs the orbits and basin shares are the same.
+    law_table : bool
+        Read the linkage's part of the force law (gas spring, motion ratio,
+        force ratios: functions of the travel alone) from a cubic spline per
+        design and temperature, exact to 1e-9 (:mod:`.law_table`), instead of
+        evaluating it at every RK4 stage. It takes about a quarter off the
+        integration; periodic orbits agree with the exact law's to 1e-9
+        (tests/unit/test_law_table.py).
     """
 
     max_step: float = 1e-2
@@ -155,6 +162,7 @@ class RideSettings:
     start_velocity: tuple = (-0.5, 0.0, 0.5)
     start_max_time: float = 150.0
     early_assignment: bool = False
+    law_table: bool = True
 
     def __post_init__(self):
         object.__setattr__(self, "start_travel", tuple(float(x) for x in self.start_travel))

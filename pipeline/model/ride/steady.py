@@ -348,7 +348,7 @@ def steady_trajectory(design, temperature_C, frequency, amplitude, params, eos="
         [N] (at the piston), ``motion_ratio``.
     """
     cases = build_cases(design["L1"], design["L3"], design["Dz"], design["Dd"], design["n"],
-                        temperature_C, frequency, amplitude, params, eos=eos)
+                        temperature_C, frequency, amplitude, params, eos=eos, law_table=settings.law_table)
     y0 = np.array([[-float(start[0]), float(start[1])]])
     res = simulate_cases(cases, settings, y0=y0, max_time=settings.max_time if tuple(start) == (0.0, 0.0)
                          else settings.start_max_time)
