@@ -36,7 +36,7 @@ STROKE_REBOUND, STROKE_COMPRESSION = 0, 1  # pieces of the law between the stops
 STOP_REFINEMENT = (SMOOTH, FINE, STIFF, SMOOTH)
 
 
-@register_jitable(inline="always")
+@register_jitable  # a call, not inlined: the kernel takes it only off the table (inlined it costs 20 s of compile)
 def linkage_exact(w, p, tables):
     """The linkage's part of the law at wheel travel w [m]: (code, F_k [N], G [-], g_w [-], g_s [-]).
 
@@ -89,7 +89,7 @@ def _linkage_grid(w, p, tables):
     return codes, out
 
 
-@njit  # not cached itself: it is compiled into the cached kernels of ISU
+@njit(inline="always")  # inlined into the cached kernels of ISU (integrator: why), never cached itself
 def isu_law(sn, cs, xs, vs, p, tables):
     """Body acceleration and linkage forces at road phase (sin, cos) for state (x_s [m], x_s' [m/s]).
 

@@ -28,6 +28,16 @@ whatever the substeps); the extremes are taken over every (sub)step's end
 sample, the peaks of |x_s''| and |F_cs| refined between equally spaced
 samples (:func:`_refined_peak`).
 
+Numba increments and decrements the reference count of every array passed
+to a compiled function it calls, by atomic operations that cost more than a
+stage of the force law and keep the core from overlapping the work around
+them. So the law (:func:`~.forces.isu_law`), the trial step and its running
+statistics are inlined into their callers (numba's ``inline="always"``,
+:data:`INLINED`): a smooth step went from 0.45 to 0.18 us with the same
+results to the last bit. The refined paths (``_substeps``,
+``_nested_substeps``) stay calls, made once per refined step; inlining them
+too trebled the compile time (1 to 3 minutes) for no measured gain.
+
 The stepping functions are written once below as plain templates that call a
 global ``forces``; :class:`Integrator` compiles one copy of them per force law,
 with ``forces`` (and the copies' own ``_rk4``, ``_step``) bound in a namespace
@@ -52,6 +62,8 @@ from .columns import C_LJA, C_LRE, C_OMEGA, S_MEANSQ, S_PEAKACC, S_PEN, S_SIDE, 
 from .. import linkage as _linkage
 from .results import OK
 
+#: The templates numba inlines into their callers (module docstring).
+INLINED = ("_rk4", "_step")
 SUBSTEPS = 16  # A step whose trial stages leave the reach is redone in this many substeps.
 SOURCE_HASH_CHARS = 12  # Hex digits of the sources' hash in the cache files' names.
 
@@ -93,7 +105,7 @@ class Integrator:
         ns = dict(globals())
         ns["forces"] = forces
         for name in ("_rk4", "_substeps", "_nested_substeps", "_step"):
-            ns[name] = _compile(globals()[name], ns, tag, cache)
+            ns[name] = _compile(globals()[name], ns, tag, cache, inline=name in INLINED)
         self.advance = _compile(_advance, ns, tag, cache)
         self.trajectory = _compile(_trajectory, ns, tag, cache)
 
@@ -111,12 +123,13 @@ def _source_hash(modules):
     return h.hexdigest()[:SOURCE_HASH_CHARS]
 
 
-def _compile(template, namespace, tag, cache):
-    """Compile a copy of ``template`` whose globals are ``namespace``, named ``<name>_<tag>``."""
+def _compile(template, namespace, tag, cache, inline=False):
+    """Compile a copy of ``template`` whose globals are ``namespace``, named ``<name>_<tag>`` (inlined into
+    its callers by numba when ``inline``)."""
     fn = types.FunctionType(template.__code__, namespace, template.__name__)
     fn.__qualname__ = f"{template.__name__}_{tag}"
     fn.__doc__ = template.__doc__
-    return njit(cache=cache)(fn)
+    return njit(cache=cache, inline="always" if inline else "never")(fn)
 
 
 # Entries of the force law's tuple.
@@ -154,7 +167,7 @@ def _refined_peak(y0, y1, y2):
     return y1 + (y2 - y0) ** 2 / (8.0 * curv)
 
 
-@register_jitable
+@register_jitable(inline="always")
 def _first_sample(st, f):
     """Start the running statistics of a call at the sample f (no samples before it)."""
     st[R_A2] = -1.0
@@ -164,7 +177,7 @@ def _first_sample(st, f):
     st[R_H1] = -1.0
 
 
-@register_jitable
+@register_jitable(inline="always")
 def _period_start(st, f):
     """Reset the period's sums and extremes to the period's first sample f (the last period's last)."""
     st[R_SQ] = 0.0
@@ -175,7 +188,7 @@ def _period_start(st, f):
     st[R_STOPF] = abs(f[F_STOP])
 
 
-@register_jitable
+@register_jitable(inline="always")
 def _sample(st, f, code):
     """Add the sample f, at spacing ``code`` from the last one, to the running extremes."""
     aa = abs(f[F_ACC])
