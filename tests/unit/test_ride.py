@@ -371,3 +371,31 @@ def test_orbit_checks_find_a_period_two_orbit_and_need_the_rms_to_repeat():
     drifting = alternating * (1 + 1e-3 * j[1:])  # the RMS changes by far more than rms_rtol per orbit
     conv_k, near_k, _ = orbit_checks(_history_of(states, drifting), np.array([0]), cases.P, settings)
     assert conv_k[0] == 0 and near_k[0] == 2
+
+
+def test_window_readings_repeat_check_shortest_period_and_figures():
+    """The compiled window reading against its rules done by hand: a window run for k = 4 on a period-2 orbit
+    reports k = 2; one whose per-period RMS drifts is not read; the figures are numpy's over the window."""
+    from pipeline.model.ride.columns import N_STATS, S_MEANSQ, S_WMIN
+    from pipeline.model.ride.history import figures, window_readings
+    from pipeline.model.ride.results import RESULT_FIELDS
+
+    settings = RideSettings()
+    rng = np.random.default_rng(3)
+    amp, omega = 0.05, 2 * np.pi
+    two = np.array([[0.01, 0.02], [-0.01, 0.03]]) * [amp, amp * omega]  # the orbit's two phase-0 states
+    Yend = np.tile(two, (4, 1))[None].repeat(3, axis=0)  # 8 periods: the two states alternate
+    Yend[2, 1::4] += 1e-3 * amp  # third row: every other second state 1e-3 A off, so it repeats every 4, not 2
+    stats = rng.uniform(0.5, 2.0, (3, 8, N_STATS))
+    stats[:, :, S_WMIN] *= -1
+    stats[:, :, S_MEANSQ] = np.tile([1.0, 4.0], 4)  # per-period RMS alternates 1 / 2: repeats with 2 and 4
+    stats[1, :, S_MEANSQ] *= 1 + 1e-3 * np.arange(8)  # second row: drifts by 1e-3 per period
+    nper, k = np.array([8, 8, 8]), np.array([4, 4, 4])
+    repeats, k_min, figs = window_readings(stats, Yend, nper, k, np.full(3, amp), np.full(3, omega),
+                                           settings.rms_rtol, settings.state_tol)
+    assert repeats.tolist() == [True, False, True]
+    assert k_min[0] == 2  # the states repeat every 2 periods
+    assert k_min[2] == 4  # 1e-3 apart (scaled) after 2 periods, beyond 100 state_tol
+    for r in (0, 2):
+        expect = figures(stats[r])
+        np.testing.assert_allclose(figs[r], [expect[name] for name in RESULT_FIELDS], rtol=1e-15)

@@ -101,6 +101,89 @@ def _orbit_checks(S, stats, count, depth, idx, amp, omega, max_orbit, min_period
     return conv_k, near_k, near_e
 
 
+#: A window repeats with a shorter period d when its states agree to this x state_tol.
+MIN_PERIOD_FACTOR = 100
+
+
+@njit(cache=True)
+def window_readings(stats, Yend, nper, k, amp, omega, rms_rtol, state_tol):
+    """Read the reporting window of each row r: nper[r] periods run on from a state converged with orbit length k[r].
+
+    Parameters
+    ----------
+    stats, Yend : ndarray, shape (n, max(nper), N_STATS) and (n, max(nper), 2)
+        The window's per-period statistics and phase-0 end states.
+    nper, k : ndarray of int, shape (n,)
+        Periods in the window and the orbit length it was run for.
+    amp, omega : ndarray, shape (n,)
+        Road amplitude [m] and angular frequency [rad/s] (the states' scales A and A omega).
+    rms_rtol, state_tol : float
+        RideSettings' tolerances.
+
+    Returns
+    -------
+    repeats : ndarray of bool, shape (n,)
+        Whether the per-period RMS repeats with period k to 10 rms_rtol of
+        its largest value (else the window is not the steady state yet).
+    k_min : ndarray of int, shape (n,)
+        The shortest period d dividing k with which the window's states
+        repeat to MIN_PERIOD_FACTOR state_tol (shooting on the k-period map
+        may land on an orbit of a shorter period); k when none does.
+    figs : ndarray, shape (n, 7)
+        :func:`figures` of each window, in RESULT_FIELDS order.
+    """
+    n = stats.shape[0]
+    repeats = np.ones(n, dtype=np.bool_)
+    k_min = k.copy()
+    figs = np.full((n, 7), np.nan)
+    for r in range(n):
+        m = nper[r]
+        kr = k[r]
+        top = 0.0
+        for j in range(m):
+            top = max(top, np.sqrt(stats[r, j, S_MEANSQ]))
+        worst = 0.0
+        for j in range(m - kr):
+            worst = max(worst, abs(np.sqrt(stats[r, j + kr, S_MEANSQ]) - np.sqrt(stats[r, j, S_MEANSQ])))
+        if worst > 10.0 * rms_rtol * top:
+            repeats[r] = False
+            continue
+        sx = amp[r]
+        sv = amp[r] * omega[r]
+        for d in range(1, kr):
+            if kr % d != 0:
+                continue
+            e = 0.0
+            for j in range(m - d):
+                e = max(e, abs(Yend[r, j + d, 0] - Yend[r, j, 0]) / sx, abs(Yend[r, j + d, 1] - Yend[r, j, 1]) / sv)
+            if e <= MIN_PERIOD_FACTOR * state_tol:
+                k_min[r] = d
+                break
+        msq = 0.0
+        peak = stats[r, 0, S_PEAKACC]
+        side = stats[r, 0, S_SIDE]
+        wmin = stats[r, 0, S_WMIN]
+        wmax = stats[r, 0, S_WMAX]
+        pen = stats[r, 0, S_PEN]
+        stopf = stats[r, 0, S_STOPF]
+        for j in range(m):
+            msq += stats[r, j, S_MEANSQ]
+            peak = max(peak, stats[r, j, S_PEAKACC])
+            side = max(side, stats[r, j, S_SIDE])
+            wmin = min(wmin, stats[r, j, S_WMIN])
+            wmax = max(wmax, stats[r, j, S_WMAX])
+            pen = max(pen, stats[r, j, S_PEN])
+            stopf = max(stopf, stats[r, j, S_STOPF])
+        figs[r, 0] = np.sqrt(msq / m)
+        figs[r, 1] = peak
+        figs[r, 2] = side
+        figs[r, 3] = wmin
+        figs[r, 4] = wmax
+        figs[r, 5] = pen
+        figs[r, 6] = stopf
+    return repeats, k_min, figs
+
+
 def figures(s):
     """RESULT_FIELDS over a block of per-period statistics, shape (periods, N_STATS)."""
     return {"rms_acceleration": np.sqrt(s[:, S_MEANSQ].mean()), "peak_acceleration": s[:, S_PEAKACC].max(),

@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .cases import build_cases
 from .forces import ISU
@@ -171,42 +172,61 @@ class ConditionOrbits:
     rest_orbit: np.ndarray
 
 
-def _same_orbit(a, b, scale):
-    """Whether orbits with phase-0 states a (ka, 2) and b (kb, 2) are one: a's first state on b or b's on a."""
-    da = (np.abs(b - a[0]) / scale).max(axis=1).min()
-    db = (np.abs(a - b[0]) / scale).max(axis=1).min()
-    return min(da, db) <= SAME_ORBIT_TOL
+@njit(cache=True)
+def _same_orbit(a, ka, b, kb, sx, sv, tol):
+    """Whether orbits with phase-0 states a[:ka] and b[:kb] (scales sx, sv) are one: a's first state on b or b's on a."""
+    da = np.inf
+    for j in range(kb):
+        da = min(da, max(abs(b[j, 0] - a[0, 0]) / sx, abs(b[j, 1] - a[0, 1]) / sv))
+    db = np.inf
+    for j in range(ka):
+        db = min(db, max(abs(a[j, 0] - b[0, 0]) / sx, abs(a[j, 1] - b[0, 1]) / sv))
+    return min(da, db) <= tol
+
+
+@njit(cache=True)
+def _orbit_labels(states, k, periodic, order, sx, sv, tol):
+    """The orbit of each periodic start, taken in ``order``: the first orbit found it is on, else a new one.
+
+    Returns (label per start, -1 for the others; number of orbits).
+    """
+    label = np.full(k.shape[0], -1, dtype=np.int64)
+    reps = np.empty(k.shape[0], dtype=np.int64)
+    n = 0
+    for s in order:
+        if not periodic[s]:
+            continue
+        match = -1
+        for o in range(n):
+            if _same_orbit(states[s], k[s], states[reps[o]], k[reps[o]], sx, sv, tol):
+                match = o
+                break
+        if match < 0:
+            reps[n] = s
+            match = n
+            n += 1
+        label[s] = match
+    return label, n
 
 
 def _group(res, orbit_states, rows, rest, scale):
     """Group one condition's starts (rows of ``res``, the start from rest at position ``rest``) into orbits.
 
     Returns (members, label): a list of arrays of positions in ``rows`` per
-    orbit (the non-periodic entry, if any, last, labelled by ``orbit_periods``
-    0) and the orbit of each position (-1 failed).
+    orbit, in the order the starts were taken (rest first; the non-periodic
+    entry, if any, last, labelled by ``orbit_periods`` 0) and the orbit of
+    each position (-1 failed).
     """
-    order = [rest] + [s for s in range(len(rows)) if s != rest]
-    label = np.full(len(rows), -1)
-    reps, members, nonperiodic = [], [], []
-    for s in order:
-        i = rows[s]
-        if res.status_code[i] != OK:
-            continue
-        if res.method[i] == "non_periodic":
-            nonperiodic.append(s)
-            continue
-        st = orbit_states[i, :res.orbit_periods[i]]
-        match = next((o for o, r in enumerate(reps) if _same_orbit(st, r, scale)), None)
-        if match is None:
-            reps.append(st)
-            members.append([])
-            match = len(reps) - 1
-        members[match].append(s)
-        label[s] = match
-    if nonperiodic:
-        label[nonperiodic] = len(members)
-        members.append(nonperiodic)
-    return [np.array(m) for m in members], label
+    order = np.array([rest] + [s for s in range(len(rows)) if s != rest], dtype=np.int64)
+    ok = res.status_code[rows] == OK
+    nonperiodic = ok & (res.method[rows] == "non_periodic")
+    label, n = _orbit_labels(orbit_states[rows], res.orbit_periods[rows].astype(np.int64), ok & ~nonperiodic, order,
+                             float(scale[0]), float(scale[1]), SAME_ORBIT_TOL)
+    if nonperiodic.any():
+        label[nonperiodic] = n
+        n += 1
+    taken = label[order]
+    return [order[taken == o] for o in range(n)], label
 
 
 def _orbit_figures(res, rows):

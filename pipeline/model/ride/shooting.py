@@ -19,7 +19,6 @@ SHOOT_DELTA = 1e-7  # Scaled finite-difference step of the shooting Jacobian.
 SHOOT_RESIDUAL = 1e-10  # Scaled residual at which a shooting solution has converged.
 SHOOT_VERIFY = 1e-6  # Scaled residual below which the next Newton step needs no new Jacobian (it lands within 1e-10).
 SHOOT_REACH = 0.2  # Largest scaled distance of an accepted shooting solution from the trajectory.
-MIN_PERIOD_FACTOR = 100  # A window repeats with a shorter period d when its states agree to this x state_tol.
 
 
 def shoot(y0, P_rows, k, nsteps, nsub, nstiff, tables, integrator):
@@ -93,16 +92,3 @@ def shoot(y0, P_rows, k, nsteps, nsub, nstiff, tables, integrator):
     ok &= rad < 1.0 - 1e-9
     ok &= np.abs((y - y0) / scale).max(axis=1) <= SHOOT_REACH
     return y, ok, rad
-
-
-def minimal_period(states, p, k, tol):
-    """Smallest divisor d of k with which the window's phase-0 states repeat.
-
-    Shooting on the k-period map may land on an orbit of a shorter period
-    that divides k; the reported orbit length is the shortest one.
-    """
-    scale = np.array([p[C_AMP], p[C_AMP] * p[C_OMEGA]])
-    for d in range(1, k):
-        if k % d == 0 and np.abs((states[d:] - states[:-d]) / scale).max() <= MIN_PERIOD_FACTOR * tol:
-            return d
-    return k

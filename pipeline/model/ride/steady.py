@@ -37,12 +37,12 @@ import numpy as np
 
 from .assignment import assign_approaching, assign_converged
 from .cases import Cases, build_cases
-from .columns import C_AMP, C_OMEGA, N_STATS, S_MEANSQ
+from .columns import C_AMP, C_OMEGA, N_STATS
 from .forces import ISU
-from .history import History, figures, orbit_checks
+from .history import History, figures, orbit_checks, window_readings
 from .integrator import Integrator
 from .results import INVALID_DESIGN, NO_PERIODIC, OK, RESULT_FIELDS, STATUS_MESSAGES, RideResult, RideSettings
-from .shooting import minimal_period, shoot
+from .shooting import shoot
 
 NONPERIODIC_PERIODS = 20  # Forcing periods a non-periodic steady state is read over (MODEL.md section 6.1).
 SHOOT_RETRY_GAIN = 4.0  # A rejected row shoots again once this many times nearer to a k-periodic state ...
@@ -165,7 +165,7 @@ def _shoot_pending(run, pending, near_k, near_e, retry):
 
 
 def _window(run, rows, settings, retry):
-    """Integrate the reporting window of the converged ``rows`` and store their figures.
+    """Integrate the reporting window of the converged ``rows`` and store their figures (:func:`window_readings`).
 
     A window that does not repeat with the orbit's period is part of the run
     again: its row goes on settling.
@@ -173,27 +173,28 @@ def _window(run, rows, settings, retry):
     nper = run.converged_k[rows] * settings.window_orbits
     y_start = run.Y[rows].copy()
     stats, Yend, st = run.advance(rows, nper)
-    for r, i in enumerate(rows):
-        if st[r] != OK:
-            continue
-        k = run.converged_k[i]
-        s = stats[r, :nper[r]]
-        per_rms = np.sqrt(s[:, S_MEANSQ])
-        if nper[r] > k and np.abs(per_rms[k:] - per_rms[:-k]).max() > 10 * settings.rms_rtol * per_rms.max():
-            run.hist.push(rows[r:r + 1], Yend[r:r + 1], stats[r:r + 1], nper[r:r + 1])
-            run.converged_k[i] = 0
-            run.method[i] = ""
-            run.rejected[i] += 1
-            retry[0][i] = run.hist.count[i] * 2
-            continue
-        k = minimal_period(Yend[r, :nper[r]], run.cases.P[i], k, settings.state_tol)
-        run.converged_k[i] = k
-        run.periodic_state[i] = y_start[r]
-        run.orbit_states[i, 0] = y_start[r]
-        run.orbit_states[i, 1:k] = Yend[r, :k - 1]
-        for name, value in figures(s).items():
-            run.fig[name][i] = value
-        run.done[i] = True
+    P = run.cases.P[rows]
+    repeats, k_min, figs = window_readings(stats, Yend, nper, run.converged_k[rows], P[:, C_AMP], P[:, C_OMEGA],
+                                           settings.rms_rtol, settings.state_tol)
+    again = np.flatnonzero((st == OK) & ~repeats)
+    if again.size:
+        i = rows[again]
+        run.hist.push(i, Yend[again], stats[again], nper[again])
+        run.converged_k[i] = 0
+        run.method[i] = ""
+        run.rejected[i] += 1
+        retry[0][i] = run.hist.count[i] * 2
+    read = np.flatnonzero((st == OK) & repeats)
+    i = rows[read]
+    run.converged_k[i] = k_min[read]
+    run.periodic_state[i] = y_start[read]
+    run.orbit_states[i, 0] = y_start[read]
+    for j in range(1, int(k_min[read].max(initial=1))):  # the orbit's other phase-0 states: the window's first k - 1 ends
+        more = k_min[read] > j
+        run.orbit_states[i[more], j] = Yend[read[more], j - 1]
+    for c, name in enumerate(RESULT_FIELDS):
+        run.fig[name][i] = figs[read, c]
+    run.done[i] = True
 
 
 def _settle(run, settings):
