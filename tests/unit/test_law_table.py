@@ -66,8 +66,8 @@ def test_the_table_stops_short_of_the_reach_and_the_exact_law_finds_its_limit():
     row = cases.P[0]
     lo, hi = _domain(row)
     w = np.linspace(lo - 0.1, hi + 0.1, 20001)
-    codes, _ = ride.forces.linkage_grid(w, _exact(row), cases.tables)
-    bad = w[codes != ride.OK]
+    codes, _ = ride.forces.linkage_grid(w, _exact(row)[None], cases.tables)
+    bad = w[codes[0] != ride.OK]
     assert bad.size and (bad < lo).any()  # the linkage's reach ends within 0.1 m of the table
     first_bad_low = bad[bad < 0].max()
     assert lo > first_bad_low

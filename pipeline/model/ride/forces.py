@@ -71,21 +71,23 @@ def linkage_exact(w, p, tables):
     return OK, P * p[C_AO], G, G * inv, tan3 * inv  # Eq. 29; Eqs. 19-20, 30, 33
 
 
-def _linkage_grid(w, p, tables):
-    """:func:`linkage_exact` at each travel of w [m]: codes (n,) and (F_k, G, g_w, g_s) (n, 4).
+def _linkage_grid(w, P, tables):
+    """:func:`linkage_exact` of each parameter row of P at each travel of w [m]: codes (m, n), (F_k, G, g_w, g_s) (m, n, 4).
 
     A template, compiled as :data:`linkage_grid` (cached under the hash of :data:`SOURCES`).
     """
+    m = P.shape[0]
     n = w.shape[0]
-    codes = np.zeros(n, dtype=np.int64)
-    out = np.zeros((n, 4))
-    for i in range(n):
-        code, F_k, G, g_w, g_s = linkage_exact(w[i], p, tables)
-        codes[i] = code
-        out[i, 0] = F_k
-        out[i, 1] = G
-        out[i, 2] = g_w
-        out[i, 3] = g_s
+    codes = np.zeros((m, n), dtype=np.int64)
+    out = np.zeros((m, n, 4))
+    for r in range(m):
+        for i in range(n):
+            code, F_k, G, g_w, g_s = linkage_exact(w[i], P[r], tables)
+            codes[r, i] = code
+            out[r, i, 0] = F_k
+            out[r, i, 1] = G
+            out[r, i, 2] = g_w
+            out[r, i, 3] = g_s
     return codes, out
 
 

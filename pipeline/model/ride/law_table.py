@@ -7,8 +7,9 @@ gas spring's axial force, the motion ratio and the two force ratios of
 :func:`~.forces.linkage_exact`), which cost two square roots and three
 divisions at every RK4 stage. Here each is a cubic spline (SciPy's
 ``CubicSpline``, not-a-knot) on knots :data:`KNOT_SPACING` apart, built once
-per design and temperature and read by the kernel as a Horner polynomial in
-the position within the knot interval.
+per design and temperature (one spline call for all those of a batch: about
+0.1 ms a table) and read by the kernel as a Horner polynomial in the position
+within the knot interval.
 
 The table holds only where it is exact to :data:`RTOL` of each function's
 scale: the spline is checked against the exact law at every interval's
@@ -31,8 +32,8 @@ from .columns import (C_A, C_A0, C_AO, C_B, C_B0, C_C, C_CPHI, C_EOS, C_GAMMA, C
 from .forces import linkage_grid
 from .results import OK
 
-KNOT_SPACING = 5e-4  # [m] of wheel travel between the table's knots
-SPAN = 0.15  # [m]: the table reaches this far past either stop (where the linkage allows)
+KNOT_SPACING = 1e-3  # [m] of wheel travel between the table's knots
+SPAN = 0.1  # [m]: the table reaches this far past either stop (where the linkage allows)
 RTOL = 1e-9  # largest midpoint error of each function, relative to its largest magnitude between the stops
 N_FUNCTIONS = 4  # F_k, G, g_w, g_s
 ROW = 4 * N_FUNCTIONS  # table entries per knot interval: the cubic's four coefficients of each function
@@ -43,75 +44,91 @@ KEY_COLUMNS = (C_L1, C_L2, C_L3, C_H, C_XST, C_R1S, C_AO, C_VST, C_NMOL, C_T, C_
 
 
 def _spline_rows(w, values):
-    """Coefficients of the cubic spline through (w, values (n, 4)) in the interval's unit position, (n - 1, ROW)."""
-    cs = CubicSpline(w, values, axis=0, bc_type="not-a-knot")
-    h = w[1] - w[0]
-    c = cs.c * (h ** np.arange(3, -1, -1.0))[:, None, None]  # (4 coefficients, intervals, functions), t = (w - w_j) / h
-    return np.ascontiguousarray(c.transpose(1, 2, 0)).reshape(len(w) - 1, ROW)
+    """Coefficients of the cubic splines through (w (n,), values (n, m, 4)) in the interval's unit position,
+    shape (m, n - 1, ROW): one call for the m tables."""
+    n, m = values.shape[:2]
+    cs = CubicSpline(w, values.reshape(n, m * N_FUNCTIONS), axis=0, bc_type="not-a-knot")
+    c = cs.c * (KNOT_SPACING ** np.arange(3, -1, -1.0))[:, None, None]  # t = (w - w_j) / h
+    c = c.reshape(4, n - 1, m, N_FUNCTIONS)  # (coefficient, interval, table, function)
+    return np.ascontiguousarray(c.transpose(2, 1, 3, 0)).reshape(m, n - 1, ROW)
 
 
-def linkage_table(p, tables):
-    """The table of one parameter row: (first knot w [m], coefficients (intervals, ROW)), or None.
+def _around(flags, i0):
+    """(first, last) of the run of True in flags (n,) that holds index i0, or None when flags[i0] is False."""
+    if not flags[i0]:
+        return None
+    bad = np.flatnonzero(~flags)
+    first = bad[bad < i0].max() + 1 if np.any(bad < i0) else 0
+    last = bad[bad > i0].min() - 1 if np.any(bad > i0) else len(flags) - 1
+    return first, last
 
-    None when the row's law cannot be tabulated: the reference equation of
-    state, or no interval around the static position passes the check.
+
+def linkage_tables(rows, tables):
+    """The tables of the parameter rows ``rows`` (m, N_COLS): per row (first knot w [m], coefficients
+    (intervals, ROW)), or None where the row cannot be tabulated (no interval around static passes the check).
+
+    The knots are common to all rows (from the lowest full rebound to the
+    highest full jounce, :data:`SPAN` past them); each row's values beyond its
+    reach are its last valid ones (the spline is built for all rows in one
+    call), and the check at every interval's midpoint cuts each row's table
+    to the accurate run around static, clear of the reach and of those values.
     """
-    if int(p[C_EOS]) == EOS_REFERENCE:
-        return None
-    p = p.copy()
-    p[C_LAW] = -1.0
-    n_lo = int(np.ceil((SPAN - p[C_LRE]) / KNOT_SPACING))
-    n_hi = int(np.ceil((p[C_LJA] + SPAN) / KNOT_SPACING))
+    rows = np.array(rows, dtype=float)
+    rows[:, C_LAW] = -1.0
+    n_lo = int(np.ceil((SPAN - rows[:, C_LRE].min()) / KNOT_SPACING))
+    n_hi = int(np.ceil((rows[:, C_LJA].max() + SPAN) / KNOT_SPACING))
     w = KNOT_SPACING * np.arange(-n_lo, n_hi + 1)  # a knot at static, w = 0
-    codes, values = linkage_grid(w, p, tables)
     i0 = n_lo
-    if codes[i0] != OK:
-        return None
-    bad = np.flatnonzero(codes != OK)
-    lo = bad[bad < i0].max() + 1 if np.any(bad < i0) else 0
-    hi = bad[bad > i0].min() - 1 if np.any(bad > i0) else len(w) - 1
-    inside = (w >= p[C_LRE]) & (w <= p[C_LJA])
-    scale = np.max(np.abs(values[inside]), axis=0)
-    if hi - lo < 4:
-        return None
-    rows = _spline_rows(w[lo:hi + 1], values[lo:hi + 1])
-    mid = 0.5 * (w[lo:hi] + w[lo + 1:hi + 1])
-    mcodes, exact = linkage_grid(mid, p, tables)
-    coef = rows.reshape(-1, N_FUNCTIONS, 4)
-    spline = ((0.5 * coef[..., 0] + coef[..., 1]) * 0.5 + coef[..., 2]) * 0.5 + coef[..., 3]
-    good = (mcodes == OK) & np.all(np.abs(spline - exact) <= RTOL * scale, axis=1)
-    # The run of accurate intervals around static (interval j spans knots lo + j, lo + j + 1).
-    j0 = i0 - lo
-    if not good[j0]:
-        return None
-    failed = np.flatnonzero(~good)
-    first = failed[failed < j0].max() + 1 if np.any(failed < j0) else 0
-    last = failed[failed > j0].min() - 1 if np.any(failed > j0) else len(good) - 1
-    return w[lo + first], rows[first:last + 1]
+    codes, values = linkage_grid(w, rows, tables)
+    reach = [_around(c == OK, i0) for c in codes]
+    for r, span in enumerate(reach):
+        if span is not None:
+            lo, hi = span
+            values[r, :lo] = values[r, lo]
+            values[r, hi + 1:] = values[r, hi]
+    coef = _spline_rows(w, values.transpose(1, 0, 2))
+    mid = 0.5 * (w[:-1] + w[1:])
+    mcodes, exact = linkage_grid(mid, rows, tables)
+    c = coef.reshape(len(rows), len(mid), N_FUNCTIONS, 4)
+    spline = ((0.5 * c[..., 0] + c[..., 1]) * 0.5 + c[..., 2]) * 0.5 + c[..., 3]
+    out = []
+    for r, span in enumerate(reach):
+        if span is None:
+            out.append(None)
+            continue
+        inside = (w >= rows[r, C_LRE]) & (w <= rows[r, C_LJA])
+        scale = np.max(np.abs(values[r, inside]), axis=0)
+        good = (mcodes[r] == OK) & np.all(np.abs(spline[r] - exact[r]) <= RTOL * scale, axis=1)
+        good[:span[0]] = False
+        good[span[1]:] = False  # interval j spans knots j and j + 1
+        run = _around(good, i0)  # the interval starting at static
+        out.append(None if run is None else (w[run[0]], coef[r, run[0]:run[1] + 1]))
+    return out
 
 
 def add_linkage_tables(P, tables, ok):
     """Tabulate the linkage of every group of rows of P that share it (``ok`` rows only).
 
     Fills the columns C_LAW, C_LAWW0, C_LAWIH, C_LAWN of P (C_LAW = -1: the
-    exact law everywhere) and returns the tables with the new rows appended
-    (every row padded to the longest).
+    exact law everywhere; so for the reference equation of state, whose own
+    table is linear in ln v with a kink at each point) and returns the tables
+    with the new rows appended (every row padded to the longest).
     """
     P[:, C_LAW] = -1.0
     P[:, C_LAWW0] = 0.0
     P[:, C_LAWIH] = 1.0 / KNOT_SPACING
     P[:, C_LAWN] = 0.0
-    idx = np.flatnonzero(ok)
+    idx = np.flatnonzero(ok & (P[:, C_EOS] != EOS_REFERENCE))
     if idx.size == 0:
         return tables
-    keys, inverse = np.unique(P[np.ix_(idx, KEY_COLUMNS)], axis=0, return_inverse=True)
+    keys, first, inverse = np.unique(P[np.ix_(idx, KEY_COLUMNS)], axis=0, return_index=True, return_inverse=True)
+    built = linkage_tables(P[idx[first]], tables)
     new = []
-    for g in range(keys.shape[0]):
-        members = idx[inverse.ravel() == g]
-        built = linkage_table(P[members[0]], tables)
-        if built is None:
+    for g, table in enumerate(built):
+        if table is None:
             continue
-        w0, rows = built
+        w0, rows = table
+        members = idx[inverse.ravel() == g]
         P[members, C_LAW] = tables.shape[0] + len(new)
         P[members, C_LAWW0] = w0
         P[members, C_LAWN] = rows.shape[0]
