@@ -8,7 +8,7 @@ gas spring's axial force, the motion ratio and the two force ratios of
 divisions at every RK4 stage. Here each is a cubic spline (SciPy's
 ``CubicSpline``, not-a-knot) on knots :data:`KNOT_SPACING` apart, built once
 per design and temperature (one spline call for all those of a batch: about
-0.1 ms a table) and read by the kernel as a Horner polynomial in the position
+0.7 ms a table) and read by the kernel as a Horner polynomial in the position
 within the knot interval.
 
 The table holds only where it is exact to :data:`RTOL` of each function's
