@@ -376,7 +376,7 @@ def test_orbit_checks_find_a_period_two_orbit_and_need_the_rms_to_repeat():
 def test_window_readings_repeat_check_shortest_period_and_figures():
     """The compiled window reading against its rules done by hand: a window run for k = 4 on a period-2 orbit
     reports k = 2; one whose per-period RMS drifts is not read; the figures are numpy's over the window."""
-    from pipeline.model.ride.columns import N_STATS, S_MEANSQ, S_WMIN
+    from pipeline.model.ride.columns import N_STATS, S_MEANSQ, S_PEAKACC, S_PEN, S_SIDE, S_STOPF, S_WMAX, S_WMIN
     from pipeline.model.ride.history import figures, window_readings
     from pipeline.model.ride.results import RESULT_FIELDS
 
@@ -396,6 +396,11 @@ def test_window_readings_repeat_check_shortest_period_and_figures():
     assert repeats.tolist() == [True, False, True]
     assert k_min[0] == 2  # the states repeat every 2 periods
     assert k_min[2] == 4  # 1e-3 apart (scaled) after 2 periods, beyond 100 state_tol
-    for r in (0, 2):
-        expect = figures(stats[r])
-        np.testing.assert_allclose(figs[r], [expect[name] for name in RESULT_FIELDS], rtol=1e-15)
+    for r in (0, 2):  # RMS of the mean squares, the largest peaks, the travel's extremes (RESULT_FIELDS order)
+        s = stats[r]
+        expect = [np.sqrt(s[:, S_MEANSQ].mean()), s[:, S_PEAKACC].max(), s[:, S_SIDE].max(), s[:, S_WMIN].min(),
+                  s[:, S_WMAX].max(), s[:, S_PEN].max(), s[:, S_STOPF].max()]
+        np.testing.assert_allclose(figs[r], expect, rtol=1e-15)
+        assert list(figures(s)) == list(RESULT_FIELDS)
+        np.testing.assert_allclose(list(figures(s).values()), expect, rtol=1e-15)
+    assert np.isnan(figs[1]).all()  # a window that does not repeat is not read

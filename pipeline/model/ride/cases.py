@@ -67,9 +67,9 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
     eos : str
         Equation of state, one of :data:`~pipeline.model.parameters.EOS_CHOICES`.
     law_table : bool
-        Tabulate the linkage's part of the force law per design and
-        temperature (:mod:`.law_table`; results agree with the exact law's to
-        the integrator's round-off on periodic orbits); False evaluates it exactly at every stage.
+        Tabulate the linkage's part of the force law per arm, rod and
+        temperature (:mod:`.law_table`; periodic orbits agree with the exact
+        law's to 1e-7); False evaluates it exactly at every stage.
     """
     if eos not in EOS_CHOICES:
         raise ValueError(f"eos={eos!r}: allowed {', '.join(EOS_CHOICES)}")
@@ -120,7 +120,8 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
     P[:, C_IL1] = 1.0 / P[:, C_L1]
     P[:, C_INMOL] = 1.0 / P[:, C_NMOL]
     P[:, C_IMS] = 1.0 / P[:, C_MS]
-    tables = add_linkage_tables(P, tables, (status == "ok") & law_table)
+    # The linkage's part of the law depends on the design through L1 and L3 only (kinematics, gas charge).
+    tables = add_linkage_tables(P, tables, (status == "ok") & law_table, np.column_stack([L1, L3, T_C]))
     return Cases(P=P, tables=tables, status=status, message=message, frequency=f, amplitude=A)
 
 

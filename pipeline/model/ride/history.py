@@ -11,6 +11,10 @@ import numpy as np
 from numba import njit
 
 from .columns import C_AMP, C_OMEGA, N_STATS, S_MEANSQ, S_PEAKACC, S_PEN, S_SIDE, S_STOPF, S_WMAX, S_WMIN
+from .results import RESULT_FIELDS
+
+if len(RESULT_FIELDS) != 7:
+    raise ImportError("history.window_figures writes the 7 RESULT_FIELDS: keep them in step")
 
 
 class History:
@@ -130,7 +134,7 @@ def window_readings(stats, Yend, nper, k, amp, omega, rms_rtol, state_tol):
         repeat to MIN_PERIOD_FACTOR state_tol (shooting on the k-period map
         may land on an orbit of a shorter period); k when none does.
     figs : ndarray, shape (n, 7)
-        :func:`figures` of each window, in RESULT_FIELDS order.
+        :func:`window_figures` of each window (NaN where it does not repeat).
     """
     n = stats.shape[0]
     repeats = np.ones(n, dtype=np.bool_)
@@ -159,34 +163,30 @@ def window_readings(stats, Yend, nper, k, amp, omega, rms_rtol, state_tol):
             if e <= MIN_PERIOD_FACTOR * state_tol:
                 k_min[r] = d
                 break
-        msq = 0.0
-        peak = stats[r, 0, S_PEAKACC]
-        side = stats[r, 0, S_SIDE]
-        wmin = stats[r, 0, S_WMIN]
-        wmax = stats[r, 0, S_WMAX]
-        pen = stats[r, 0, S_PEN]
-        stopf = stats[r, 0, S_STOPF]
-        for j in range(m):
-            msq += stats[r, j, S_MEANSQ]
-            peak = max(peak, stats[r, j, S_PEAKACC])
-            side = max(side, stats[r, j, S_SIDE])
-            wmin = min(wmin, stats[r, j, S_WMIN])
-            wmax = max(wmax, stats[r, j, S_WMAX])
-            pen = max(pen, stats[r, j, S_PEN])
-            stopf = max(stopf, stats[r, j, S_STOPF])
-        figs[r, 0] = np.sqrt(msq / m)
-        figs[r, 1] = peak
-        figs[r, 2] = side
-        figs[r, 3] = wmin
-        figs[r, 4] = wmax
-        figs[r, 5] = pen
-        figs[r, 6] = stopf
+        figs[r] = window_figures(stats[r, :m])
     return repeats, k_min, figs
 
 
+@njit(cache=True)
+def window_figures(s):
+    """RESULT_FIELDS, in that order, over a block of per-period statistics s (periods, N_STATS): the RMS of
+    the periods' mean squares, the largest peaks, penetration and stop force, the travel's extremes."""
+    out = np.empty(7)
+    msq = 0.0
+    for c, col in enumerate((S_PEAKACC, S_SIDE, S_WMIN, S_WMAX, S_PEN, S_STOPF)):
+        out[c + 1] = s[0, col]
+    for j in range(s.shape[0]):
+        msq += s[j, S_MEANSQ]
+        out[1] = max(out[1], s[j, S_PEAKACC])
+        out[2] = max(out[2], s[j, S_SIDE])
+        out[3] = min(out[3], s[j, S_WMIN])
+        out[4] = max(out[4], s[j, S_WMAX])
+        out[5] = max(out[5], s[j, S_PEN])
+        out[6] = max(out[6], s[j, S_STOPF])
+    out[0] = np.sqrt(msq / s.shape[0])
+    return out
+
+
 def figures(s):
-    """RESULT_FIELDS over a block of per-period statistics, shape (periods, N_STATS)."""
-    return {"rms_acceleration": np.sqrt(s[:, S_MEANSQ].mean()), "peak_acceleration": s[:, S_PEAKACC].max(),
-            "max_side_force": s[:, S_SIDE].max(), "travel_min": s[:, S_WMIN].min(),
-            "travel_max": s[:, S_WMAX].max(), "stop_penetration": s[:, S_PEN].max(),
-            "stop_force_peak": s[:, S_STOPF].max()}
+    """:func:`window_figures` by name (RESULT_FIELDS)."""
+    return dict(zip(RESULT_FIELDS, window_figures(np.ascontiguousarray(s))))

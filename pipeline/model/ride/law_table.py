@@ -26,9 +26,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ..gas import EOS_REFERENCE
-from .columns import (C_A, C_A0, C_AO, C_B, C_B0, C_C, C_CPHI, C_EOS, C_GAMMA, C_H, C_IL1, C_INMOL, C_L1, C_L2, C_L3,
-                      C_LAW, C_LAWIH, C_LAWN, C_LAWW0, C_LJA, C_LRE, C_MU, C_NMOL, C_P0, C_R, C_R1S, C_SPHI, C_T,
-                      C_TAB, C_TABN, C_TDLNV, C_TLNV0, C_V0, C_VST, C_XST)
+from .columns import C_EOS, C_LAW, C_LAWIH, C_LAWN, C_LAWW0, C_LJA, C_LRE
 from .forces import linkage_grid
 from .results import OK
 
@@ -37,11 +35,6 @@ SPAN = 0.1  # [m]: the table reaches this far past either stop (where the linkag
 RTOL = 1e-9  # largest midpoint error of each function, relative to its largest magnitude between the stops
 N_FUNCTIONS = 4  # F_k, G, g_w, g_s
 ROW = 4 * N_FUNCTIONS  # table entries per knot interval: the cubic's four coefficients of each function
-
-#: The columns the linkage's part of the law reads: rows that agree on them share a table.
-KEY_COLUMNS = (C_L1, C_L2, C_L3, C_H, C_XST, C_R1S, C_AO, C_VST, C_NMOL, C_T, C_P0, C_V0, C_EOS, C_GAMMA, C_A0, C_B0,
-               C_A, C_B, C_C, C_R, C_TAB, C_TLNV0, C_TDLNV, C_TABN, C_MU, C_SPHI, C_CPHI, C_IL1, C_INMOL, C_LJA, C_LRE)
-
 
 def _spline_rows(w, values):
     """Coefficients of the cubic splines through (w (n,), values (n, m, 4)) in the interval's unit position,
@@ -106,8 +99,12 @@ def linkage_tables(rows, tables):
     return out
 
 
-def add_linkage_tables(P, tables, ok):
+def add_linkage_tables(P, tables, ok, key):
     """Tabulate the linkage of every group of rows of P that share it (``ok`` rows only).
+
+    ``key`` (m, k) holds, per row, what its linkage's part of the law depends
+    on beyond the batch's shared parameters (for :func:`~.cases.build_cases`:
+    L1, L3 and the temperature); rows with equal keys share a table.
 
     Fills the columns C_LAW, C_LAWW0, C_LAWIH, C_LAWN of P (C_LAW = -1: the
     exact law everywhere; so for the reference equation of state, whose own
@@ -121,7 +118,7 @@ def add_linkage_tables(P, tables, ok):
     idx = np.flatnonzero(ok & (P[:, C_EOS] != EOS_REFERENCE))
     if idx.size == 0:
         return tables
-    keys, first, inverse = np.unique(P[np.ix_(idx, KEY_COLUMNS)], axis=0, return_index=True, return_inverse=True)
+    _, first, inverse = np.unique(np.asarray(key)[idx], axis=0, return_index=True, return_inverse=True)
     built = linkage_tables(P[idx[first]], tables)
     new = []
     for g, table in enumerate(built):
