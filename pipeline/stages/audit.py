@@ -22,9 +22,9 @@ designs the audit evaluated (full-model values), and ``audit.json``
 reference point, the front's knee point, best f1 and f2).
 
 The comparison with the surrogate pipeline (:func:`pipeline_designs`,
-:func:`front_rows`, :func:`hypervolume`, :func:`compare_fronts`) is pure and
+:func:`pipeline.moo.verified_front`, :func:`pipeline.moo.hypervolume`, :func:`compare_fronts`) is pure and
 is drawn by the report. Reference point of every hypervolume: the ``audit``
-section's rule, by default :data:`REFERENCE_FACTOR` x the baseline design's
+section's rule (:func:`reference_point`), by default ``reference_factor`` 1.1 x the baseline design's
 full-model (f1, f2) (the baseline of Table A1; the audit simulates it
 itself, the same numbers the verify stage reports for it), or an explicit
 ``reference_point``.
@@ -41,21 +41,20 @@ from ..jsonable import jsonable
 from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, INTEGER_VARIABLES
 from ..model.study import OBJECTIVES
 from . import StageError
-from .optimize import RMS_RESPONSE, Scalarization, SurrogateStudy, non_dominated, run_nsga2
+from ..moo import Scalarization, hypervolume, reference_from, verified_front
+from .optimize import RMS_RESPONSE, SurrogateStudy, run_nsga2
 from .simulate import simulate, simulate_batch
 
 OBJ = tuple(o.name for o in OBJECTIVES)
-#: Default reference point of the hypervolumes: this factor times the baseline's full-model (f1, f2).
-REFERENCE_FACTOR = 1.1
 #: Full-model responses NSGA-II reads (objectives and the RMS constraint).
 SERVED = (*OBJ, RMS_RESPONSE)
 #: Columns of ``audit_front.csv``.
 FRONT_COLUMNS = ["eval_id", "generation", *DESIGN_VARIABLES, "L2", *OBJ, RMS_RESPONSE, "feasible"]
-#: Columns a table of full-model designs needs for :func:`front_rows`.
+#: Columns a table of full-model designs needs for its verified front (:func:`pipeline.moo.verified_front`).
 DESIGN_COLUMNS = [*DESIGN_VARIABLES, "L2", *OBJ, RMS_RESPONSE, "feasible"]
 #: verification.csv roles that are designs the surrogate pipeline found (the baseline and the paper's
 #: optimum are references: simulated, counted, but not on its front).
-FOUND_ROLES = ("optimum", "pareto")
+FOUND_ROLES = ("optimum", "proposal", "pareto")
 
 
 # --------------------------------------------------------------------------- the full model as "metamodels"
@@ -161,40 +160,6 @@ class _Served:
 
 # --------------------------------------------------------------------------- fronts and hypervolume
 
-def hypervolume(F, ref):
-    """Hypervolume (minimisation) dominated by the points F up to the reference point.
-
-    Parameters
-    ----------
-    F : array_like, shape (k, n_obj)
-        Objective values (f1 [m/s^2], f2 [N]); rows that do not dominate
-        ``ref`` strictly in every objective add nothing.
-    ref : array_like, shape (n_obj,)
-
-    Returns
-    -------
-    float
-        In units of f1 x f2 [m/s^2 N]; 0 without a point inside the box.
-    """
-    from pymoo.indicators.hv import HV
-
-    F = np.asarray(F, float).reshape(-1, len(ref))
-    ref = np.asarray(ref, float)
-    F = F[np.all(np.isfinite(F), axis=1) & np.all(F < ref, axis=1)]
-    return float(HV(ref_point=ref)(F)) if len(F) else 0.0
-
-
-def front_rows(table):
-    """Positions of the rows of ``table`` on its verified front: feasible on the full model, finite f1 and
-    f2, non-dominated, each design once (the first row of a repeated design), sorted by f1."""
-    F = table[list(OBJ)].to_numpy(float)
-    ok = table["feasible"].astype(bool).to_numpy() & np.all(np.isfinite(F), axis=1)
-    ok &= ~table[list(DESIGN_VARIABLES)].duplicated().to_numpy()
-    rows = np.flatnonzero(ok)
-    rows = rows[non_dominated(F[rows])]
-    return rows[np.lexsort((F[rows, 1], F[rows, 0]))]
-
-
 def pipeline_designs(responses, verification, infill=None):
     """Every design the surrogate pipeline ran on the full model, with its full-model values.
 
@@ -255,22 +220,26 @@ def compare_fronts(F_surrogate, F_direct, ref):
             "reference_point": [float(r) for r in ref]}
 
 
+def baseline_objectives(ctx):
+    """The baseline design's (Table A1) full-model objectives, shape (n_obj,); a failed baseline is an error."""
+    base = simulate_batch(np.array([[float(BASELINE_DESIGN[k]) for k in DESIGN_VARIABLES]]), [0], ctx)[1].iloc[0]
+    F = base[list(OBJ)].to_numpy(float)
+    if not np.all(np.isfinite(F)):
+        raise StageError(f"the baseline design failed on the full model ({base['message']}), so the "
+                         "audit.reference_factor rule has no point: set audit.reference_point: [f1, f2]")
+    return F
+
+
 def reference_point(section, ctx):
-    """The hypervolume's reference point, its rule and the baseline's full-model objectives (None when explicit).
+    """The hypervolume's reference point, its rule and the baseline's full-model objectives (None when explicit),
+    by :func:`pipeline.moo.reference_from` (one rule for refine, the audit and the report).
 
     Returns
     -------
     (ndarray (n_obj,), str, dict or None)
     """
-    if section.reference_point is not None:
-        return np.asarray(section.reference_point, float), "audit.reference_point (explicit)", None
-    base = simulate_batch(np.array([[float(BASELINE_DESIGN[k]) for k in DESIGN_VARIABLES]]), [0], ctx)[1].iloc[0]
-    F = base[list(OBJ)].to_numpy(float)
-    if not np.all(np.isfinite(F)):
-        raise StageError(f"audit: the baseline design failed on the full model ({base['message']}), so the "
-                         "reference_factor rule has no point: set audit.reference_point: [f1, f2]")
-    rule = f"{section.reference_factor:g} x the baseline's full-model ({', '.join(OBJ)}) (audit.reference_factor)"
-    return section.reference_factor * F, rule, dict(zip(OBJ, map(float, F)))
+    ref, rule, F = reference_from(section, lambda: baseline_objectives(ctx))
+    return ref, rule, None if F is None else dict(zip(OBJ, map(float, F)))
 
 
 # --------------------------------------------------------------------------- the stage
@@ -305,7 +274,7 @@ def audit(section, ctx, store):
     full = FullModel(ctx, section, store)
     _, _, _, stats = run_nsga2(SurrogateStudy(full.models(), ctx), section, ctx.lower, ctx.upper)
     seen = full.history()
-    front = seen.iloc[front_rows(seen)][FRONT_COLUMNS].reset_index(drop=True)
+    front = seen.iloc[verified_front(seen, OBJ, DESIGN_VARIABLES)][FRONT_COLUMNS].reset_index(drop=True)
     ref, rule, baseline = reference_point(section, ctx)
     n_cond = len(ctx.study.conditions)
     record = {
@@ -322,7 +291,7 @@ def audit(section, ctx, store):
     }
     if len(front):
         F = front[list(OBJ)].to_numpy(float)
-        i, details = Scalarization("knee", F).choose(F)
+        i, details = Scalarization("knee", F, names=OBJ).choose(F)
         record.update(knee={**_point(front.iloc[i]), "definition": details["definition"]},
                       best_f1=_point(front.iloc[int(np.argmin(F[:, 0]))]),
                       best_f2=_point(front.iloc[int(np.argmin(F[:, 1]))]))

@@ -14,7 +14,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from .. import graph
-from .audit import OBJ, compare_fronts, front_rows, pipeline_cost, pipeline_designs
+from ..model.parameters import DESIGN_VARIABLES
+from ..moo import verified_front
+from .audit import OBJ, compare_fronts, pipeline_cost, pipeline_designs
 from .report_format import sig, table_view
 from .report_tables import objective, role
 
@@ -49,7 +51,7 @@ def comparison(inputs, manifest):
     rec, direct = inputs["audit.json"], inputs["audit_front.csv"]
     responses, ver, infill = inputs["responses.parquet"], inputs["verification.csv"], inputs.get("infill.parquet")
     designs = pipeline_designs(responses, ver, infill)
-    surrogate = designs.iloc[front_rows(designs)].reset_index(drop=True)
+    surrogate = designs.iloc[verified_front(designs, OBJ, DESIGN_VARIABLES)].reset_index(drop=True)
     cmp = compare_fronts(surrogate[list(OBJ)].to_numpy(float), direct[list(OBJ)].to_numpy(float),
                          [rec["reference_point"][o] for o in OBJ])
     n_designs, n_runs = pipeline_cost(responses, ver, infill)

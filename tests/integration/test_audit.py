@@ -14,7 +14,8 @@ import pytest
 
 from pipeline.config import load_config
 from pipeline.runner import run_stage
-from pipeline.stages.audit import FRONT_COLUMNS, compare_fronts, hypervolume
+from pipeline.moo import hypervolume
+from pipeline.stages.audit import FRONT_COLUMNS, compare_fronts
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SMOKE = os.path.join(ROOT, "configs", "smoke.yaml")
