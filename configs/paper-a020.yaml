@@ -111,6 +111,7 @@ optimize:
   weights: [0.5, 0.5]
   bound: null
   polish: slsqp           # slsqp | nelder-mead | none
+  decision_share: 0.02    # the decision set: verified-front designs within 2 % of the front's range of the recommendation
 
 refine:                   # adaptive infill between optimize and verify (pipeline/stages/refine.py)
   max_rounds: 6           # 0: refine off (the final front and optimum are the initial ones)
@@ -123,8 +124,11 @@ refine:                   # adaptive infill between optimize and verify (pipelin
   uncertain_band: [0.2, 0.8]  # predicted probability of the stop regime counted as uncertain
   n_gen: 50               # each round's NSGA-II: from the last front (padded with random designs), this many generations
   hyperparameters: fixed  # each round's refit keeps the fit's hyperparameters: fixed | warm | search
+  hyperparameters_after_miss: warm  # ... but after a refuted proposal searches them again from the current ones
   n_jobs: 2               # parallel simulations (same results for any value)
-  seed: 2025              # the perturbations searched for boundary designs
+  seed: 2025              # the perturbations searched for boundary and miss designs
+  miss_designs: 2         # designs around a refuted proposal (error above tol_f1 / tol_f2) in the next round
+  refuted_radius: 0.08    # the optimizer avoids this zone around each refuted proposal (Euclidean, unit cube)
 
 verify:
   verify_front: true

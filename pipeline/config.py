@@ -294,6 +294,8 @@ class OptimizeSection(_Section):
     weights: tuple[float, ...] = (1.0 / len(OBJECTIVES),) * len(OBJECTIVES)
     bound: Optional[float] = None  # for "<objective>_bound": minimise the other objectives under it
     polish: Literal["slsqp", "nelder-mead", "none"] = "slsqp"
+    # the recommendation's decision set: verified-front designs within this share of the front's range of it
+    decision_share: float = Field(0.02, ge=0, le=1)
 
     @field_validator("weights")
     @classmethod
@@ -324,8 +326,11 @@ class RefineSection(_Section):
     # each round's reoptimisation: NSGA-II from the last front (padded with random designs), this many generations
     n_gen: int = Field(50, ge=1)
     hyperparameters: Literal[REFIT_MODES] = "fixed"  # each round's refit: keep the fit's hyperparameters, or not
+    hyperparameters_after_miss: Literal[REFIT_MODES] = "warm"  # the refit after a refuted proposal
     n_jobs: int = Field(2, ge=1)  # parallel simulations (not in the lineage: same results)
-    seed: int = 2025  # the perturbations that look for boundary designs
+    seed: int = 2025  # the perturbations that look for boundary and miss designs
+    miss_designs: int = Field(2, ge=0)  # designs around a refuted proposal in the next round (of batch_size)
+    refuted_radius: float = Field(0.08, gt=0, le=1)  # zone around a refuted proposal the optimizer avoids [unit cube]
 
     @field_validator("uncertain_band")
     @classmethod

@@ -111,15 +111,16 @@ GRAPH: tuple[Node, ...] = (
          params=("fit",), code=("stages/fit.py", "surrogates/*.py", "jsonable.py")),
     Node("optimize", "pipeline.stages.optimize:run",
          inputs=("metamodels_initial",), outputs=("pareto_initial.csv", "optimum_initial.json"),
-         params=("optimize",), code=("stages/optimize.py", "jsonable.py")),
+         params=("optimize",), code=("stages/optimize.py", "moo/*.py", "jsonable.py")),
     Node("refine", "pipeline.stages.refine:run",
          inputs=("responses.parquet", "metamodels_initial", "pareto_initial.csv", "optimum_initial.json"),
          outputs=("infill.parquet", "refine_history.csv", "metamodels", "pareto.csv", "optimum.json"),
          params=("refine.max_rounds", "refine.batch_size", "refine.boundary_designs", "refine.max_designs",
                  "refine.tol_f1", "refine.tol_f2", "refine.hv_share", "refine.uncertain_band", "refine.seed",
-                 "refine.n_gen", "refine.hyperparameters",
-                 "verify.verify_front", "verify.front_points"),  # n_jobs: same results; verify.*: the designs it counts
-         code=("stages/refine.py", "stages/audit.py"), resources=("round_stores",)),
+                 "refine.n_gen", "refine.hyperparameters", "refine.hyperparameters_after_miss", "refine.miss_designs", "refine.refuted_radius",
+                 "verify.verify_front", "verify.front_points",  # the front check
+                 "audit.reference_factor", "audit.reference_point"),  # n_jobs: same results
+         code=("stages/refine.py", "moo/*.py"), resources=("round_stores",)),
     Node("sensitivity", "pipeline.stages.sensitivity:run",
          inputs=("metamodels",), outputs=("sobol.csv",),  # the final (refined) metamodels
          params=("sensitivity",), code=("stages/sensitivity.py",)),
@@ -135,7 +136,7 @@ GRAPH: tuple[Node, ...] = (
          inputs=(), outputs=("audit_front.csv", "audit.json"),
          params=("model", "study", "design_space", "audit.pop_size", "audit.n_gen", "audit.seed",
                  "audit.reference_factor", "audit.reference_point"),  # n_jobs, batch_size: same results
-         code=("stages/audit.py", "stages/optimize.py", "stages/simulate.py", "jsonable.py", _MODEL_CODE),
+         code=("stages/audit.py", "stages/optimize.py", "stages/simulate.py", "moo/*.py", "jsonable.py", _MODEL_CODE),
          resources=("store",), on_demand=True),
     Node("report", "pipeline.stages.report:run",
          inputs=("samples.parquet", "simulations.parquet", "responses.parquet", "validation.csv",
@@ -143,7 +144,7 @@ GRAPH: tuple[Node, ...] = (
                  "verification_conditions.csv", "trajectories.parquet", "static_curves.parquet",
                  "trajectories.json", "basins.parquet"),
          outputs=("report",), params=("report",),
-         code=("stages/report*.py", "stages/audit.py", "paper.py", "templates/*"),  # audit.py: the comparison
+         code=("stages/report*.py", "stages/audit.py", "moo/*.py", "paper.py", "templates/*"),  # audit.py: the comparison
          resources=("manifest",), optional=("infill.parquet", "audit_front.csv", "audit.json")),
 )
 

@@ -54,6 +54,8 @@ import pandas as pd
 from ..jsonable import jsonable
 from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
 from ..model.study import CONSTRAINT_RESPONSE, OBJECTIVES, RESPONSES, crank_length_of
+from ..moo import Scalarization, non_dominated, spread_indices
+from ..moo.infill import exclusion
 from . import StageError
 
 #: Metamodels the objectives need.
@@ -76,9 +78,6 @@ IMPROVEMENT_TOL = 1e-12
 SLSQP_MAXITER = 200
 NELDER_MEAD_MAXITER = 800  # scipy's default for four variables (200 per variable)
 
-PARETO_COLUMNS = [*DESIGN_VARIABLES, "L2", *(f"{r.name}_pred" for r in RESPONSES), "feasible_pred",
-                  "constraint_violation"]
-
 
 def objective_matrix(p):
     """The objectives of :meth:`SurrogateStudy.evaluate`'s predictions as columns, shape (k, n_obj)."""
@@ -96,9 +95,14 @@ class SurrogateStudy:
         Response name -> object with ``predict(X) -> ndarray (n,)``; needs
         ``"f1"`` and ``"f2"``, uses ``"max_rms"`` when present.
     ctx : ModelContext
+    exclude : (ndarray (j, d), ndarray (j,)), optional
+        Designs the full model refuted (scaled to the unit cube) and the
+        radii of the zones around them that the optimizer must avoid
+        (:func:`pipeline.moo.infill.exclusion`, one constraint more); the
+        refine stage passes them.
     """
 
-    def __init__(self, models, ctx):
+    def __init__(self, models, ctx, exclude=None):
         missing = [r for r in OBJECTIVE_RESPONSES if r not in models]
         if missing:
             raise StageError(f"optimize needs metamodels for {', '.join(OBJECTIVE_RESPONSES)}; missing "
@@ -108,7 +112,8 @@ class SurrogateStudy:
         self.ctx = ctx
         self.study = ctx.study
         self.params = ctx.params
-        self.n_constr = 3 if self.has_rms else 2
+        self.exclude = exclude if exclude is not None and len(exclude[0]) else None
+        self.n_constr = (3 if self.has_rms else 2) + (self.exclude is not None)
 
     def _predict(self, name, X):
         y = np.asarray(self.models[name].predict(X), dtype=float).reshape(-1)
@@ -140,6 +145,9 @@ class SurrogateStudy:
         cols = [(s.L2_min - L2) / span, (L2 - s.L2_max) / span]
         if self.has_rms:
             cols.insert(0, (rms - s.rms_limit) / s.rms_limit)
+        if self.exclude is not None:
+            U = (X - np.asarray(self.ctx.lower, float)) / (np.asarray(self.ctx.upper, float) - self.ctx.lower)
+            cols.append(exclusion(U, *self.exclude))
         G = np.column_stack(cols)
         bad = ~np.all([np.isfinite(out[name]) for name in OBJECTIVE_RESPONSES], axis=0)
         G = np.where(np.isfinite(G), G, NONFINITE_VIOLATION)
@@ -236,15 +244,6 @@ def run_nsga2(study, section, lower, upper, start=None, n_gen=None):
     return pop.get("X"), pop.get("F"), pop.get("G"), stats
 
 
-def non_dominated(F):
-    """Indices of the non-dominated rows of F (k, 2), minimisation."""
-    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
-
-    if len(F) == 0:
-        return np.array([], dtype=int)
-    return np.asarray(NonDominatedSorting().do(F, only_non_dominated_front=True), dtype=int)
-
-
 def extract_front(X, F, G):
     """The feasible non-dominated points, or the least-infeasible front.
 
@@ -268,82 +267,13 @@ def extract_front(X, F, G):
 
 # --------------------------------------------------------------------------- selection
 
-class Scalarization:
-    """The selection's scalar merit on objectives normalised over the front.
-
-    Parameters
-    ----------
-    selection : {"knee", "weighted", "f1_bound", "f2_bound"}
-        ``<objective>_bound`` for each of :data:`OBJECTIVE_RESPONSES`.
-    F_front : ndarray, shape (k, n_obj)
-        The front's predicted objectives; its minimum and maximum per
-        objective fix the normalisation (a zero range counts as 1).
-    weights : sequence of float, length n_obj
-        For ``weighted`` (default: equal weights).
-    bound : float or None
-        For the ``*_bound`` selections, in the bounded objective's units.
-    """
-
-    def __init__(self, selection, F_front, weights=None, bound=None):
-        F_front = np.atleast_2d(np.asarray(F_front, float))
-        self.selection = selection
-        self.ideal = F_front.min(axis=0)
-        nadir = F_front.max(axis=0)
-        rng = nadir - self.ideal
-        self.span = np.where(rng > 0, rng, 1.0)
-        k = len(OBJECTIVE_RESPONSES)
-        self.weights = np.full(k, 1.0 / k) if weights is None else np.asarray(weights, float)
-        self.bound = bound
-        bounds = {f"{name}_bound": j for j, name in enumerate(OBJECTIVE_RESPONSES)}
-        self.bounded = bounds.get(selection)
-        if selection == "knee":
-            self.w = np.ones(k)
-        elif selection == "weighted":
-            self.w = self.weights
-        elif self.bounded is not None:  # minimise the other objectives
-            self.w = np.ones(k)
-            self.w[self.bounded] = 0.0
-        else:
-            raise StageError(f"optimize.selection={selection!r}: allowed {', '.join(['knee', 'weighted', *bounds])}")
-
-    def normalised(self, F):
-        return (np.atleast_2d(F) - self.ideal) / self.span
-
-    def value(self, F):
-        """Scalarization to minimise, shape (k,)."""
-        return self.normalised(F) @ self.w
-
-    def constraint(self, F):
-        """The bound as a scaled constraint (<= 0 holds), shape (k, 0 or 1)."""
-        F = np.atleast_2d(F)
-        if self.bounded is None:
-            return np.zeros((len(F), 0))
-        j = self.bounded
-        return ((F[:, j] - self.bound) / self.span[j])[:, None]
-
-    def choose(self, F):
-        """Index of the chosen front point and details for the optimum record."""
-        F = np.atleast_2d(np.asarray(F, float))
-        details = {"method": self.selection}
-        if self.bounded is not None:
-            ok = np.flatnonzero(self.constraint(F)[:, 0] <= 0.0)
-            details["bound"] = float(self.bound)
-            details["bound_met"] = bool(ok.size)
-            if ok.size:
-                i = int(ok[np.argmin(self.value(F[ok]))])
-            else:
-                i = int(np.argmin(F[:, self.bounded]))  # nearest to the bound
-        else:
-            i = int(np.argmin(self.value(F)))
-        if self.selection == "knee":
-            details["definition"] = ("farthest from the chord between the extreme points of the normalised "
-                                     f"front, i.e. min {' + '.join(f'{n}n' for n in OBJECTIVE_RESPONSES)}")
-            details["distance_to_chord"] = float((1.0 - self.value(F[i:i + 1])[0]) / math.sqrt(len(self.w)))
-        if self.selection == "weighted":
-            details["weights"] = [float(w) for w in self.weights]
-        details["ideal"] = [float(v) for v in self.ideal]
-        details["nadir"] = [float(v) for v in self.ideal + self.span]
-        return i, details
+def make_scalarization(section, F_front):
+    """The selection rule of ``section`` (:class:`pipeline.moo.Scalarization`) on the front ``F_front``."""
+    try:
+        return Scalarization(section.selection, F_front, weights=section.weights, bound=section.bound,
+                             names=OBJECTIVE_RESPONSES)
+    except ValueError as e:
+        raise StageError(f"optimize.{e}") from None
 
 
 # --------------------------------------------------------------------------- polish
@@ -450,7 +380,7 @@ def _num(v):
     return jsonable(float(v))
 
 
-def optimize(models, section, ctx, start=None, n_gen=None):
+def optimize(models, section, ctx, start=None, n_gen=None, exclude=None):
     """NSGA-II on the metamodels, a compromise point and its local polish.
 
     Parameters
@@ -467,6 +397,8 @@ def optimize(models, section, ctx, start=None, n_gen=None):
     start, n_gen : optional
         NSGA-II's first designs and generations (:func:`run_nsga2`; the
         refine stage's reoptimisations start from the last front).
+    exclude : optional
+        Refuted designs and the radius of their zones (:class:`SurrogateStudy`).
 
     Returns
     -------
@@ -482,7 +414,7 @@ def optimize(models, section, ctx, start=None, n_gen=None):
     """
     lower = np.asarray(ctx.lower, float)
     upper = np.asarray(ctx.upper, float)
-    study = SurrogateStudy(models, ctx)
+    study = SurrogateStudy(models, ctx, exclude=exclude)
     X, F, G, stats = run_nsga2(study, section, lower, upper, start=start, n_gen=n_gen)
     idx, feasible_found = extract_front(X, F, G)
     Xf = X[idx]
@@ -493,7 +425,7 @@ def optimize(models, section, ctx, start=None, n_gen=None):
     Xf = Xf[order]
     Ff = pareto[pred].to_numpy()
 
-    scal = Scalarization(section.selection, Ff, weights=section.weights, bound=section.bound)
+    scal = make_scalarization(section, Ff)
     if feasible_found:
         i, details = scal.choose(Ff)
     else:
@@ -521,49 +453,13 @@ def optimize(models, section, ctx, start=None, n_gen=None):
                     else f"skipped: no metamodel for {RMS_RESPONSE!r}"),
             "L2": f"{s.L2_min:g} <= L2 <= {s.L2_max:g} m (exact, crank_length_of)",
             "n": "integer (repair rounds n only)",
+            **({"refuted": f"outside {len(study.exclude[0])} zone(s) of radius "
+                           f"{', '.join(f'{r:.3g}' for r in study.exclude[1])} (unit cube) around designs the full "
+                           "model refuted"} if study.exclude is not None else {}),
         },
         "nsga2": stats,
     }
     return pareto, optimum
-
-
-#: NSGA-II, the selection and the polish on any metamodels, as one function (the refine stage reruns it).
-optimize_models = optimize
-
-
-def spread_indices(F, k, keep=()):
-    """Up to ``k`` rows of a front spread evenly along it in normalised f1.
-
-    Parameters
-    ----------
-    F : ndarray, shape (m, n_obj)
-        The front's objectives (any order).
-    k : int
-        How many rows to pick; ``k >= m`` (or ``k <= 0``: all) gives every row.
-    keep : sequence of int
-        Rows that are always picked (the chosen point); they count towards ``k``.
-
-    Returns
-    -------
-    ndarray of int
-        Distinct row indices, ascending. The rest of ``k`` are the rows
-        nearest to evenly spaced targets in f1 normalised to [0, 1] over the
-        front, the two extremes included, each row picked once.
-    """
-    F = np.atleast_2d(np.asarray(F, float))
-    m = len(F)
-    if k <= 0 or k >= m:
-        return np.arange(m)
-    picked = list(dict.fromkeys(int(i) for i in keep))[:k]
-    f1 = F[:, 0]
-    span = np.ptp(f1)
-    u = (f1 - f1.min()) / span if span > 0 else np.zeros(m)
-    free = np.setdiff1d(np.arange(m), picked)
-    for t in np.linspace(0.0, 1.0, k - len(picked)):
-        j = free[np.argmin(np.abs(u[free] - t))]
-        picked.append(int(j))
-        free = free[free != j]
-    return np.sort(np.asarray(picked, dtype=int))
 
 
 def front_rows(pareto, front_points):

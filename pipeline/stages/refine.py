@@ -1,41 +1,71 @@
-"""Stage 6b: adaptive infill between optimize and verify (issue 9).
+"""The refine stage: adaptive infill between optimize and verify, and the recommendation on verified facts.
 
 A metamodel fitted on a space-filling sample is least trustworthy where the
-optimizer takes it: at the edge of the front it predicts. Each round, as
-surrogate-assisted optimizers do (SSA-NSGA-II, EGO, Dakota's surrogate-based
-optimization):
+optimizer takes it: at the edge of the front it predicts, next to a regime
+boundary. Each round, as surrogate-assisted optimizers do (SSA-NSGA-II, EGO,
+Dakota's surrogate-based optimization):
 
-1. a batch of ``batch_size`` designs: the chosen point (the current
-   optimum) first, then points of the current predicted front spread evenly
-   along it in normalised f1 (:func:`~pipeline.stages.optimize.spread_indices`)
-   and, when a metamodel exposes ``predict_proba_regime(X)`` (a regime
-   classifier), up to ``boundary_designs`` designs near the front whose
-   predicted probability of the stop regime lies in ``uncertain_band``
-   (perturbations of the front designs, picked farthest apart). Designs
-   already simulated are skipped;
+1. a batch of ``batch_size`` designs, each with the reason it was added
+   (``infill.parquet`` column ``reason``, counted per round in
+   ``refine_history.csv``):
+
+   - ``proposal``: the metamodels' chosen point (the selection rule on the
+     predicted front), when new;
+   - ``miss``: up to ``miss_designs`` designs around each proposal of the
+     previous round that the full model refuted (its error above
+     ``tol_f1`` / ``tol_f2``): perturbations of it, farthest apart, so the
+     refit sees the regime it hides;
+   - ``boundary``: when a metamodel exposes ``predict_proba_regime(X)`` (a
+     regime classifier), up to ``boundary_designs`` designs near the front
+     whose predicted probability of the stop regime lies in
+     ``uncertain_band``;
+   - ``front``: the rest from the predicted front, each the one that adds
+     the most predicted hypervolume to the verified front together with the
+     picks before it (:func:`pipeline.moo.infill.hypervolume_picks`), then,
+     when no point adds any, points spread along the front.
+
+   Designs already simulated are skipped;
 2. the full model on them, in parallel batches of the simulate stage, each
    round checkpointed in a store of its own (a rerun after ``kill -9``
    recomputes only the missing batches and ends with the same result);
-3. the verdict of the round: the relative error at the chosen point,
+3. the verdict of the round: the relative error at the proposal,
    (prediction - full model) / full model, with the prediction made BEFORE
    the point was simulated (by the metamodels of the previous round), and
    the hypervolume of the verified front (the non-dominated feasible designs
    among every design simulated so far, full-model values, reference point
-   :data:`REFERENCE_FACTOR` x the baseline's full-model (f1, f2));
+   by the audit section's rule, :func:`pipeline.moo.reference_from`). A
+   proposal outside the tolerances is refuted: a zone of radius
+   ``refuted_radius`` (Euclidean, designs scaled to the unit cube) around it
+   is excluded from every later optimisation (one constraint more), so the
+   metamodels cannot propose the same region again at the value it was
+   refuted at, and its neighbourhood gets ``miss`` designs next round;
 4. unless it stops: the metamodels refit on every design so far (with the
-   fit's hyperparameters, ``hyperparameters: fixed``), NSGA-II and the
-   polish rerun on them (:func:`~pipeline.stages.optimize.optimize_models`),
-   NSGA-II from the last front padded with random designs, ``n_gen``
-   generations (a continuation, not a start from scratch).
+   fit's hyperparameters, ``hyperparameters: fixed``; after a refuted
+   proposal ``hyperparameters_after_miss: warm``: the Kriging length scales
+   optimised again from the current ones and the regime classifier's form
+   chosen again by its inner cross-validation, since both were fitted where
+   the hidden regime had not been seen; a regime model that gains a regime
+   of :data:`~pipeline.surrogates.regime.REGIME_MIN_DESIGNS` designs splits),
+   NSGA-II and the polish rerun on them from the last front padded with
+   random designs, ``n_gen`` generations.
 
-It stops when both errors are within ``tol_f1``, ``tol_f2`` AND the
+It stops when every objective's error is within its tolerance AND the
 hypervolume grew by less than ``hv_share`` in the round (``converged``), or
 when ``max_rounds`` rounds or ``max_designs`` infill designs are spent
-(``budget``). The final front, optimum and metamodels are those of the last
-round: the optimum is the point the last round simulated, reported with its
-pre-simulation prediction, and the metamodels are the ones that predicted it
-(they have not seen it). ``max_rounds: 0`` turns refine off (final =
-initial).
+(``budget``).
+
+Then the metamodels propose and the full model decides. A front check
+simulates ``verify.front_points`` points spread along the last predicted
+front (those not simulated yet: the points the verify stage checks), and the
+**recommendation** is the selection rule (``optimize.selection``) applied to
+the verified front of every design the run simulated (samples, infill, front
+check), with the **decision set**: the verified-front designs within
+``optimize.decision_share`` of the front's range of it in every objective.
+``optimum.json`` holds the recommendation (its full-model values, the final
+metamodels' predictions at it) and, under ``proposal``, the metamodels' last
+proposal with its verification. ``max_rounds: 0`` turns the rounds off (the
+proposal and the front are the initial ones); the front check and the
+recommendation still run.
 """
 from __future__ import annotations
 
@@ -45,26 +75,36 @@ import time
 import numpy as np
 import pandas as pd
 
+from ..jsonable import jsonable
 from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, INTEGER_VARIABLES, PAPER_OPTIMUM_DESIGN
-from ..model.study import OBJECTIVES, crank_length_of, evaluate_designs
-from .audit import REFERENCE_FACTOR, hypervolume  # one hypervolume and one reference rule for refine and audit
+from ..model.study import OBJECTIVES, RESPONSES, crank_length_of, evaluate_designs
+from ..moo import decision_set, hypervolume, reference_from, spread_indices, verified_front
+from ..moo.infill import farthest_picks, hypervolume_picks, is_new, zone_radius
 from .fit import Metamodels, refit
-from .optimize import front_rows, non_dominated, optimize_models, spread_indices
+from .optimize import front_rows, make_scalarization, optimize
 from .simulate import simulate, study_frames
 
 #: Designs per worker call of the round's simulations (a round is small: one or two designs per call).
 INFILL_CHUNK = 2
-#: Two designs closer than this (max over the variables, in bound-widths) are the same design.
-SAME_DESIGN_TOL = 1e-9
-#: Perturbations of each front design searched for regime-boundary designs, and their step [bound-widths].
+#: Perturbations searched per design for boundary and miss designs, and their step [bound-widths].
 BOUNDARY_PERTURBATIONS = 32
 BOUNDARY_STEP = 0.05
+#: Why a design was added (``infill.parquet`` ``reason``), in the order a round plans them.
+REASONS = ("proposal", "miss", "boundary", "front", "front_check")
 
 OBJ = tuple(o.name for o in OBJECTIVES)
-HISTORY_COLUMNS = ["round", "designs_added", "boundary_designs", "designs_simulated",
+HISTORY_COLUMNS = ["round", "designs_added", *(f"added_{r}" for r in REASONS[:-1]), "designs_simulated",
                    *(c for o in OBJ for c in (f"{o}_pred", f"{o}_full", f"rel_error_{o}")), "within_tolerance",
-                   "hypervolume", "hv_rel_change", "status", "simulate_time_s", "refit_time_s",
-                   "optimize_time_s", "time_s"]
+                   "refuted", "refuted_total", "hypervolume", "hv_rel_change", "status", "added", "simulate_time_s",
+                   "refit_time_s", "optimize_time_s", "time_s"]
+
+
+def tolerances(section):
+    """Objective name -> the refine section's relative tolerance (``tol_<name>``; a missing one is an error)."""
+    missing = [o for o in OBJ if not hasattr(section, f"tol_{o}")]
+    if missing:
+        raise ValueError(f"refine has no tolerance for objective(s) {', '.join(missing)} (tol_<name>)")
+    return {o: float(getattr(section, f"tol_{o}")) for o in OBJ}
 
 
 # --------------------------------------------------------------------------- designs
@@ -73,16 +113,21 @@ def _unit(X, ctx):
     return (np.atleast_2d(np.asarray(X, float)) - ctx.lower) / (ctx.upper - ctx.lower)
 
 
-def _is_new(U, known_U):
-    """Per row of U: no row of known_U within :data:`SAME_DESIGN_TOL`."""
-    if not len(known_U):
-        return np.ones(len(U), bool)
-    d = np.abs(U[:, None, :] - known_U[None, :, :]).max(axis=2)
-    return d.min(axis=1) > SAME_DESIGN_TOL
+def _perturbations(X_centres, ctx, section, rng):
+    """:data:`BOUNDARY_PERTURBATIONS` normal steps of :data:`BOUNDARY_STEP` bound-widths around each centre in
+    the continuous variables (the integer ones kept), clipped to the bounds, with L2 within its limits."""
+    cont = np.array([v not in INTEGER_VARIABLES for v in DESIGN_VARIABLES])
+    U0 = np.repeat(_unit(X_centres, ctx), BOUNDARY_PERTURBATIONS, axis=0)
+    U = np.clip(U0 + cont * rng.normal(0.0, BOUNDARY_STEP, U0.shape), 0.0, 1.0)
+    X = ctx.lower + U * (ctx.upper - ctx.lower)
+    L2 = crank_length_of(X, ctx.params)
+    with np.errstate(invalid="ignore"):
+        ok = (L2 >= ctx.study.L2_min) & (L2 <= ctx.study.L2_max)
+    return U[ok], X[ok]
 
 
 def regime_classifier(models):
-    """The first metamodel (f1 first) that predicts the probability of the stop regime, or None."""
+    """The first metamodel (the objectives first) that predicts the probability of the stop regime, or None."""
     for name in (*OBJ, *models):
         if name in models and callable(getattr(models[name], "predict_proba_regime", None)):
             return models[name]
@@ -92,96 +137,111 @@ def regime_classifier(models):
 def boundary_candidates(model, X_front, k, known_U, section, ctx, round_no):
     """Up to ``k`` designs near the front whose stop-regime probability is in ``section.uncertain_band``.
 
-    Perturbations (:data:`BOUNDARY_PERTURBATIONS` per front design, normal
-    steps of :data:`BOUNDARY_STEP` bound-widths in the continuous variables,
-    n kept) with L2 within its limits; the first is the most uncertain (p
-    nearest 0.5), each next one the farthest from those already picked and
-    from ``known_U`` (scaled designs already simulated or planned).
+    Perturbations of the front designs (:func:`_perturbations`); the first is
+    the most uncertain (p nearest 0.5), each next one the farthest from those
+    already picked and from ``known_U`` (scaled designs already simulated or
+    planned).
     """
     if k <= 0 or not len(X_front):
         return np.empty((0, len(DESIGN_VARIABLES)))
-    rng = np.random.default_rng([section.seed, round_no])
-    cont = np.array([v not in INTEGER_VARIABLES for v in DESIGN_VARIABLES])
-    U0 = np.repeat(_unit(X_front, ctx), BOUNDARY_PERTURBATIONS, axis=0)
-    U = np.clip(U0 + cont * rng.normal(0.0, BOUNDARY_STEP, U0.shape), 0.0, 1.0)
-    X = ctx.lower + U * (ctx.upper - ctx.lower)
+    U, X = _perturbations(X_front, ctx, section, np.random.default_rng([section.seed, round_no]))
     p = np.asarray(model.predict_proba_regime(X), float).reshape(-1)
-    L2 = crank_length_of(X, ctx.params)
     lo, hi = section.uncertain_band
     with np.errstate(invalid="ignore"):
-        ok = (p >= lo) & (p <= hi) & (L2 >= ctx.study.L2_min) & (L2 <= ctx.study.L2_max) & _is_new(U, known_U)
+        ok = (p >= lo) & (p <= hi) & is_new(U, known_U)
     U, p = U[ok], p[ok]
-    picked = []
-    while len(picked) < k and len(U):
-        if not picked:
-            j = int(np.argmin(np.abs(p - 0.5)))
-        else:
-            ref = np.vstack([known_U, U[picked]]) if len(known_U) else U[picked]
-            d = np.abs(U[:, None, :] - ref[None, :, :]).max(axis=2).min(axis=1)
-            if d.max() <= SAME_DESIGN_TOL:
-                break
-            j = int(np.argmax(d))
-        picked.append(j)
+    picked = farthest_picks(U, k, known_U, first=int(np.argmin(np.abs(p - 0.5))) if len(p) else None)
     return ctx.lower + U[picked] * (ctx.upper - ctx.lower)
 
 
+def miss_candidates(X_miss, k, known_U, section, ctx, round_no):
+    """Up to ``k`` designs around the refuted design ``X_miss``, farthest apart from each other and the known."""
+    if k <= 0:
+        return np.empty((0, len(DESIGN_VARIABLES)))
+    U, _ = _perturbations(np.atleast_2d(X_miss), ctx, section, np.random.default_rng([section.seed, round_no, 1]))
+    U = U[is_new(U, known_U)]
+    return ctx.lower + U[farthest_picks(U, k, known_U)] * (ctx.upper - ctx.lower)
+
+
 class _Batch:
-    """Designs planned for a round, kept distinct from each other and from the designs already simulated."""
+    """Designs planned for a round with their reasons, distinct from each other and from those simulated."""
 
     def __init__(self, known_U, ctx):
-        self.known, self.ctx, self.X = known_U, ctx, []
+        self.known, self.ctx, self.X, self.reasons = known_U, ctx, [], []
 
     def taken(self):
         """Scaled designs simulated or planned."""
         return np.vstack([self.known, _unit(self.X, self.ctx)]) if self.X else self.known
 
-    def add(self, x):
+    def add(self, x, reason):
         """Plan design ``x`` unless it is simulated or planned already; True when added."""
-        if _is_new(_unit(x, self.ctx), self.taken())[0]:
+        if is_new(_unit(x, self.ctx), self.taken())[0]:
             self.X.append(np.asarray(x, float))
+            self.reasons.append(reason)
             return True
         return False
 
+    def designs(self):
+        return np.array(self.X).reshape(-1, len(DESIGN_VARIABLES))
 
-def plan_round(models, pareto, optimum, simulated_X, m, section, ctx, round_no):
-    """The round's designs (the chosen point first) and how many are boundary designs.
+
+def _front_picks(batch, pareto, verified_F, ref, want):
+    """The round's ``front`` designs: the largest predicted hypervolume gains, then a spread along the front."""
+    X_front = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
+    F = pareto[[f"{o}_pred" for o in OBJ]].to_numpy(float)
+    new = np.flatnonzero(is_new(_unit(X_front, batch.ctx), batch.taken())) if len(X_front) else np.array([], int)
+    rows, gains = hypervolume_picks(F[new], verified_F, ref, want)
+    for r, g in zip(rows, gains):
+        batch.add(X_front[new[r]], f"front: predicted hypervolume gain {g:.4g}")
+    rest = want - len(rows)
+    for j in range(max(rest, 1), len(F) + 1 if rest > 0 else 0):  # widen the spread until enough points are new
+        trial = _Batch(batch.taken(), batch.ctx)
+        spread = [i for i in spread_indices(F, j) if trial.add(X_front[i], "")]
+        if len(spread) >= rest:
+            for i in [spread[r] for r in spread_indices(F[spread], rest)]:
+                batch.add(X_front[i], "front: spread along the predicted front")
+            break
+
+
+def plan_round(models, pareto, optimum, data, misses, m, section, ctx, round_no, ref):
+    """The round's designs (the proposal first) and their reasons.
+
+    Parameters
+    ----------
+    misses : list of dict
+        The previous round's refuted proposals (``design`` in natural units, ``sample_id``).
 
     Returns
     -------
-    X : ndarray, shape (<= m, 5)
-        The chosen point (when new), front points, boundary designs.
-    n_boundary : int
-    chosen_is_new : bool
-        False when the chosen point was simulated before (it is then not in X,
+    X : ndarray, shape (<= m, d)
+    reasons : list of str
+        One per row of X; each starts with one of :data:`REASONS`.
+    proposal_is_new : bool
+        False when the proposal was simulated before (it is then not in X,
         and the round has no fresh prediction to judge).
     """
-    batch = _Batch(_unit(simulated_X, ctx), ctx)
-    chosen_is_new = batch.add([float(optimum["design"][v]) for v in DESIGN_VARIABLES])
-    X_front = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
+    batch = _Batch(_unit(data[list(DESIGN_VARIABLES)].to_numpy(float), ctx), ctx)
+    proposal_is_new = batch.add([float(optimum["design"][v]) for v in DESIGN_VARIABLES], "proposal")
+    for miss in misses:
+        for x in miss_candidates(miss["design"], min(section.miss_designs, m - len(batch.X)), batch.taken(),
+                                 section, ctx, round_no):
+            batch.add(x, f"miss: near the refuted proposal (sample {miss['sample_id']})")
     clf = regime_classifier(models)
-    B = np.empty((0, len(DESIGN_VARIABLES)))
+    X_front = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
     if clf is not None:
         B = boundary_candidates(clf, X_front, min(section.boundary_designs, m - len(batch.X)), batch.taken(),
                                 section, ctx, round_no)
-    want = m - len(batch.X) - len(B)
-    F = pareto[[f"{o}_pred" for o in OBJ]].to_numpy(float)
-    rows = []
-    for j in range(max(want, 1), len(F) + 1 if want > 0 else 0):  # widen the spread until enough points are new
-        trial = _Batch(batch.taken(), ctx)
-        rows = [i for i in spread_indices(F, j) if trial.add(X_front[i])]
-        if len(rows) >= want:
-            rows = [rows[r] for r in spread_indices(F[rows], want)]
-            break
-    for i in rows:
-        batch.add(X_front[i])
-    X = np.vstack([np.array(batch.X).reshape(-1, len(DESIGN_VARIABLES)), B])
-    return X, len(B), chosen_is_new
+        for x, p in zip(B, np.asarray(clf.predict_proba_regime(B), float).reshape(-1) if len(B) else []):
+            batch.add(x, f"boundary: predicted stop probability {p:.2f}")
+    rows = verified_front(data, OBJ, DESIGN_VARIABLES)
+    _front_picks(batch, pareto, data[list(OBJ)].to_numpy(float)[rows], ref, m - len(batch.X))
+    return batch.designs(), batch.reasons, proposal_is_new
 
 
-# --------------------------------------------------------------------------- full model, metamodels, front
+# --------------------------------------------------------------------------- full model, metamodels
 
-def simulate_round(X, first_id, round_no, section, ctx, stores):
-    """Full-model responses of the round's designs (sample ids from ``first_id``), resumable.
+def simulate_round(X, reasons, first_id, round_no, section, ctx, stores):
+    """Full-model responses of the round's designs (sample ids from ``first_id``, ``reason`` per row), resumable.
 
     The round's store is keyed by a digest of its designs, so a rerun that
     plans the same designs resumes its finished batches.
@@ -194,6 +254,7 @@ def simulate_round(X, first_id, round_no, section, ctx, stores):
                                                          "progress": False})
     _, resp = simulate(samples, sim_section, ctx, store)
     resp["round"] = np.int64(round_no)
+    resp["reason"] = pd.Series(list(reasons), dtype=object).astype(str).to_numpy()
     return resp
 
 
@@ -218,44 +279,35 @@ def refit_models(models, data, ctx, hyperparameters="fixed"):
     return Metamodels(out.models, out.selection)
 
 
-def verified_front(table):
-    """Rows of ``table`` (full-model responses) on the verified front: feasible, non-dominated (f1, f2)."""
-    F = table[list(OBJ)].to_numpy(float)
-    ok = np.flatnonzero(table["status"].eq("ok").to_numpy() & table["feasible"].to_numpy(bool)
-                        & np.all(np.isfinite(F), axis=1))
-    return ok[non_dominated(F[ok])]
-
-
-
-
 def _front_hv(table, ref):
-    return hypervolume(table[list(OBJ)].to_numpy(float)[verified_front(table)], ref)
+    return hypervolume(table[list(OBJ)].to_numpy(float)[verified_front(table, OBJ, DESIGN_VARIABLES)], ref)
 
 
 # --------------------------------------------------------------------------- the rounds
 
-def _verdict(optimum, resp, chosen_is_new, hv, hv_prev, section):
-    """The history fields of a round that judge it: the errors at the chosen point and the hypervolume."""
+def _verdict(optimum, resp, proposal_is_new, hv, hv_prev, tol):
+    """The history fields of a round that judge it: the errors at the proposal and the hypervolume."""
     row = {}
-    within = chosen_is_new
-    for o, tol in zip(OBJ, (section.tol_f1, section.tol_f2)):
+    within = proposal_is_new
+    for o in OBJ:
         pred = float(optimum[f"{o}_pred"]) if optimum.get(f"{o}_pred") is not None else float("nan")
-        full = float(resp[o].iloc[0]) if chosen_is_new else float("nan")
-        err = (pred - full) / full if chosen_is_new and full != 0 else float("nan")
+        full = float(resp[o].iloc[0]) if proposal_is_new else float("nan")
+        err = (pred - full) / full if proposal_is_new and full != 0 else float("nan")
         row.update({f"{o}_pred": pred, f"{o}_full": full, f"rel_error_{o}": err})
-        within = within and bool(abs(err) <= tol)
+        within = within and bool(abs(err) <= tol[o])
     change = (hv - hv_prev) / hv_prev if hv_prev > 0 else (0.0 if hv == hv_prev else float("inf"))
-    row.update(within_tolerance=bool(within), hypervolume=hv, hv_rel_change=change)
+    row.update(within_tolerance=bool(within), refuted=bool(proposal_is_new and not within), hypervolume=hv,
+               hv_rel_change=change)
     return row
 
 
-def _stopping(row, added, section):
+def _stopping(row, added, section, tol):
     """(status, reason) after a round: ``converged``, ``budget`` or (None, None) to go on."""
     k = row["round"]
     if row["within_tolerance"] and row["hv_rel_change"] < section.hv_share:
-        return "converged", (f"round {k}: errors at the chosen point within tol_f1 = {section.tol_f1:g}, tol_f2 = "
-                             f"{section.tol_f2:g} and hypervolume change {row['hv_rel_change']:.2%} < hv_share = "
-                             f"{section.hv_share:.2%}")
+        return "converged", (f"round {k}: errors at the proposal within "
+                             f"{', '.join(f'tol_{o} = {t:g}' for o, t in tol.items())} and hypervolume change "
+                             f"{row['hv_rel_change']:.2%} < hv_share = {section.hv_share:.2%}")
     if k == section.max_rounds or added >= section.max_designs or not row["designs_added"]:
         spent = (f"max_rounds = {section.max_rounds} rounds" if k == section.max_rounds else
                  f"max_designs = {section.max_designs} infill designs" if row["designs_added"] else
@@ -264,8 +316,37 @@ def _stopping(row, added, section):
     return None, None
 
 
-def refine(responses, models, pareto, optimum, section, ctx, stores):
-    """The infill rounds (module docstring).
+def _added(reasons, first_id):
+    """The history's account of a round's designs: per reason, the sample ids it added."""
+    parts = []
+    for r in REASONS:
+        ids = [str(first_id + i) for i, why in enumerate(reasons) if why.split(":")[0] == r]
+        if ids:
+            parts.append(f"{r} {','.join(ids)}")
+    return "; ".join(parts)
+
+
+def _still_refuted(refuted, models, tol):
+    """The refuted designs the refitted metamodels still mispredict (beyond a tolerance) at the refuted
+    design itself: their zones stay closed; where the metamodels have learned the value, the zone opens."""
+    if not refuted:
+        return []
+    X = np.array([r["design"] for r in refuted], float)
+    wrong = np.zeros(len(refuted), bool)
+    for o in OBJ:
+        pred = np.asarray(models[o].predict(X), float).reshape(-1)
+        full = np.array([r["full"][o] for r in refuted], float)
+        wrong |= ~(np.abs(pred - full) <= tol[o] * np.abs(full))
+    return [r for r, w in zip(refuted, wrong) if w]
+
+
+def _exclusion(zones):
+    return (np.array([z["U"] for z in zones]).reshape(-1, len(DESIGN_VARIABLES)),
+            np.array([z["radius"] for z in zones], float))
+
+
+def refine(responses, models, pareto, optimum, section, ctx, full_model):
+    """The infill rounds, the front check and the recommendation (module docstring).
 
     Parameters
     ----------
@@ -278,46 +359,64 @@ def refine(responses, models, pareto, optimum, section, ctx, stores):
     section : RefineSection
     ctx : ModelContext
         ``ctx.config.fit`` and ``ctx.config.optimize`` drive the refits and
-        reoptimisations, ``ctx.config.simulate.backend`` the simulations.
-    stores : RoundStores
-        ``round(k, plan, batch_size) -> BatchStore``, the checkpoints of round k.
+        reoptimisations, ``ctx.config.audit`` the hypervolume's reference point.
+    full_model : callable
+        ``full_model(X, reasons, first_id, round_no) -> DataFrame``: the
+        full-model responses of designs X (the responses' columns, ``round``
+        and ``reason``); the stage passes :func:`simulate_round` on its
+        checkpoint stores.
 
     Returns
     -------
     infill, history, models, pareto, optimum
-        ``infill``: the added designs (the responses' columns + ``round``);
-        ``history``: :data:`HISTORY_COLUMNS`, one row per round; the final
-        metamodels, front and optimum record (:func:`_final_optimum`).
+        ``infill``: the added designs (the responses' columns + ``round`` and
+        ``reason``); ``history``: :data:`HISTORY_COLUMNS`, one row per round;
+        the final metamodels, front and the ``optimum.json`` record
+        (:func:`_record`).
     """
-    ref = REFERENCE_FACTOR * baseline_objectives(ctx)
+    tol = tolerances(section)
+    ref, rule, _ = reference_from(ctx.config.audit, lambda: baseline_objectives(ctx))
     data = responses.copy()
     hv_prev = hv0 = _front_hv(data, ref)
     next_id = int(responses["sample_id"].max()) + 1 if len(responses) else 0
-    infill, history, status, reason = [], [], "off", "refine.max_rounds = 0: refine is off (final = initial)"
-    added = 0
+    infill, history, refuted, misses = [], [], [], []
+    status, reason, added = "off", "refine.max_rounds = 0: the rounds are off (the proposal is the initial one)", 0
     for k in range(1, section.max_rounds + 1):
         t0 = time.perf_counter()
         m = min(section.batch_size, section.max_designs - added)
-        X, n_bound, chosen_is_new = plan_round(models, pareto, optimum, data[list(DESIGN_VARIABLES)].to_numpy(float),
-                                               m, section, ctx, k)
-        resp = simulate_round(X, next_id, k, section, ctx, stores) if len(X) else data.iloc[:0].assign(round=k)
+        X, why, proposal_is_new = plan_round(models, pareto, optimum, data, misses, m, section, ctx, k, ref)
+        resp = full_model(X, why, next_id, k) if len(X) else data.iloc[:0].assign(round=np.int64(k), reason="")
         t_sim = time.perf_counter() - t0
+        row = {"round": k, "designs_added": len(X),
+               **{f"added_{r}": sum(w.split(":")[0] == r for w in why) for r in REASONS[:-1]},
+               "added": _added(why, next_id)}
         next_id += len(X)
         added += len(X)
         infill.append(resp)
-        data = pd.concat([data, resp.drop(columns="round")], ignore_index=True)
+        data = pd.concat([data, resp.drop(columns=["round", "reason"])], ignore_index=True)
         hv = _front_hv(data, ref)
-        row = {"round": k, "designs_added": len(X), "boundary_designs": n_bound, "designs_simulated": len(data),
-               **_verdict(optimum, resp, chosen_is_new, hv, hv_prev, section)}
+        row.update(designs_simulated=len(data), **_verdict(optimum, resp, proposal_is_new, hv, hv_prev, tol))
+        misses = []
+        if row["refuted"]:
+            u = _unit(X[0], ctx)[0]
+            misses = [{"design": X[0], "U": u, "sample_id": int(resp["sample_id"].iloc[0]), "round": k,
+                       "full": {o: float(resp[o].iloc[0]) for o in OBJ},
+                       "radius": zone_radius(u, [r["U"] for r in refuted], section.refuted_radius)}]
+            refuted += misses
+        row["refuted_total"] = len(refuted)  # zones closed to the next optimisation: those still mispredicted
         hv_prev = hv
         t_fit = t_opt = 0.0
-        status, reason = _stopping(row, added, section)
+        status, reason = _stopping(row, added, section, tol)
         if status is None:
             t1 = time.perf_counter()
-            models = refit_models(models, data, ctx, section.hyperparameters)
+            # after a miss the hyperparameters (and the classifier's form) fitted where the regime was unseen are
+            # searched again from the current ones: the metamodels learn from it, not only their data
+            models = refit_models(models, data, ctx, section.hyperparameters_after_miss if row["refuted"]
+                                  else section.hyperparameters)
             t_fit = time.perf_counter() - t1
-            pareto, optimum = optimize_models(models, ctx.config.optimize, ctx,
-                                              start=pareto[list(DESIGN_VARIABLES)].to_numpy(float), n_gen=section.n_gen)
+            zones = _still_refuted(refuted, models, tol)
+            pareto, optimum = optimize(models, ctx.config.optimize, ctx, start=pareto[list(DESIGN_VARIABLES)]
+                                       .to_numpy(float), n_gen=section.n_gen, exclude=_exclusion(zones))
             t_opt = time.perf_counter() - t1 - t_fit
         row.update(status=status or "continue", simulate_time_s=round(t_sim, 3),
                    refit_time_s=round(t_fit, 3), optimize_time_s=round(t_opt, 3),
@@ -325,36 +424,97 @@ def refine(responses, models, pareto, optimum, section, ctx, stores):
         history.append(row)
         if status is not None:
             break
-    infill = (pd.concat(infill, ignore_index=True) if infill else responses.iloc[:0].assign(round=np.int64(0)))
+    check = front_check(pareto, data, next_id, len(history) + 1, ctx, full_model)
+    infill.append(check)
+    data = pd.concat([data, check.drop(columns=["round", "reason"])], ignore_index=True)
+    infill = pd.concat(infill, ignore_index=True)
     history = pd.DataFrame(history, columns=HISTORY_COLUMNS)
     summary = {"status": status, "reason": reason, "rounds": len(history), "designs_added": int(added),
-               "hypervolume_initial": hv0, "reference_point": dict(zip(OBJ, map(float, ref))),
-               "reference_rule": f"{REFERENCE_FACTOR:g} x the baseline's full-model ({', '.join(OBJ)})"}
-    return infill, history, models, pareto, _final_optimum(optimum, infill, history, summary, data, pareto, ctx)
+               "front_check_designs": int(len(check)), "refuted": [
+                   {"sample_id": r["sample_id"], "round": r["round"], "zone_radius": r["radius"]} for r in refuted],
+               "hypervolume_initial": hv0,
+               "hypervolume_final": _front_hv(data, ref), "reference_point": dict(zip(OBJ, map(float, ref))),
+               "reference_rule": rule}
+    record = _record(optimum, infill, history, summary, data, responses, models, pareto, ctx)
+    return infill, history, models, pareto, record
 
 
-def count_designs(data, n_samples, optimum, pareto, ctx):
-    """Distinct designs the pipeline simulates: samples, infill and the ones verify adds.
-
-    verify simulates the optimum, the baseline, the paper's optimum and, with
-    ``verify.verify_front``, ``verify.front_points`` front points
-    (:func:`pipeline.stages.optimize.front_rows`); those not simulated already count.
-    """
+def front_check(pareto, data, first_id, round_no, ctx, full_model):
+    """The final front's ``verify.front_points`` points spread along it that are not simulated yet, simulated
+    (``round`` = ``round_no``, ``reason`` ``front_check``): the designs the verify stage checks."""
     vsec = ctx.config.verify
-    X = [[float(optimum["design"][v]) for v in DESIGN_VARIABLES],
-         *([float(d[v]) for v in DESIGN_VARIABLES] for d in (BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN))]
+    X = np.empty((0, len(DESIGN_VARIABLES)))
     if vsec.verify_front and len(pareto):
-        X += pareto[list(DESIGN_VARIABLES)].to_numpy(float)[front_rows(pareto, vsec.front_points)].tolist()
-    batch = _Batch(_unit(data[list(DESIGN_VARIABLES)].to_numpy(float), ctx), ctx)
-    verified_new = sum(batch.add(x) for x in X)
-    return {"samples": int(n_samples), "infill": int(len(data) - n_samples), "verify_new": int(verified_new),
-            "total_distinct": int(len(data) + verified_new),
-            "note": "distinct designs run on the full model: samples + infill + those verify adds (the optimum, "
-                    "baseline, paper optimum and verify.front_points front points not simulated before)"}
+        batch = _Batch(_unit(data[list(DESIGN_VARIABLES)].to_numpy(float), ctx), ctx)
+        for x in pareto[list(DESIGN_VARIABLES)].to_numpy(float)[front_rows(pareto, vsec.front_points)]:
+            batch.add(x, "front_check")
+        X = batch.designs()
+    if not len(X):
+        return data.iloc[:0].assign(round=np.int64(round_no), reason="")
+    return full_model(X, ["front_check"] * len(X), first_id, round_no)
 
 
-def _final_optimum(optimum, infill, history, summary, data, pareto, ctx):
-    """The optimize record of the final optimum, with its verification by the last round and the summary."""
+# --------------------------------------------------------------------------- the recommendation
+
+def _origins(data, infill):
+    """Per row of ``data``: where its design came from (``sample``, or ``round k: <reason>``)."""
+    by_id = {int(s): f"round {int(r)}: {why}" for s, r, why in zip(infill["sample_id"], infill["round"],
+                                                                     infill["reason"])}
+    return [by_id.get(int(s), "sample") for s in data["sample_id"]]
+
+
+def _design_record(row):
+    return {v: (int(row[v]) if v in INTEGER_VARIABLES else float(row[v])) for v in DESIGN_VARIABLES}
+
+
+def recommend(data, infill, models, ctx):
+    """The selection rule on the verified front of ``data`` and the decision set around its choice.
+
+    Returns
+    -------
+    dict or None
+        The ``optimum.json`` fields of the recommendation (None when no design
+        is feasible on the full model).
+    """
+    osec = ctx.config.optimize
+    rows = verified_front(data, OBJ, DESIGN_VARIABLES)
+    if not len(rows):
+        return None
+    front = data.iloc[rows].reset_index(drop=True)
+    origin = np.asarray(_origins(front, infill), dtype=object)
+    F = front[list(OBJ)].to_numpy(float)
+    i, details = make_scalarization(osec, F).choose(F)
+    close = decision_set(F, i, osec.decision_share)
+    best = front.iloc[i]
+    X = best[list(DESIGN_VARIABLES)].to_numpy(float)[None, :]
+    pred = {f"{r.name}_pred": float(np.asarray(models[r.name].predict(X), float).reshape(-1)[0])
+            for r in RESPONSES if r.name in models}
+    span = np.ptp(F, axis=0)
+    return {
+        "design": _design_record(best), "L2": float(best["L2"]),
+        **{name: float(best[name]) for name in (*OBJ, "max_rms")}, "feasible": True, **pred,
+        "selection": osec.selection, "selection_details": {**details, "front_index": int(i)},
+        "recommendation": {
+            "basis": (f"optimize.selection = {osec.selection!r} on the verified front: the {len(front)} non-dominated "
+                      f"feasible designs among the {len(data)} the run simulated on the full model (samples, infill, "
+                      "front check); its f1, f2 and max_rms are full-model values, the *_pred ones the final "
+                      "metamodels' at it (which have seen it)"),
+            "sample_id": int(best["sample_id"]), "origin": str(origin[i]), "n_front": int(len(front)),
+            "decision_share": float(osec.decision_share),
+            "decision_range": {o: float(osec.decision_share * s) for o, s in zip(OBJ, span)},
+            "decision_set": [{"sample_id": int(front.at[j, "sample_id"]), "origin": str(origin[j]),
+                              "design": _design_record(front.iloc[j]),
+                              **{o: float(front.at[j, o]) for o in OBJ}, "chosen": bool(j == i)} for j in close],
+            "decision_note": (f"{len(close)} design(s) of the verified front lie within "
+                              f"{osec.decision_share:.0%} of the front's range of the recommendation in every "
+                              "objective" + (": the choice is firm" if len(close) == 1 else
+                                             ": any of them is as good a choice by the rule's measure")),
+        },
+    }
+
+
+def _proposal_record(optimum, infill, history):
+    """The metamodels' last proposal (the optimize record) with its verification by the round that simulated it."""
     out = dict(optimum)
     last = history.iloc[-1] if len(history) else None
     if last is not None and np.isfinite(last[f"rel_error_{OBJ[0]}"]):
@@ -362,16 +522,50 @@ def _final_optimum(optimum, infill, history, summary, data, pareto, ctx):
         row = infill.loc[infill["round"] == k].iloc[0]
         out["verified"] = {
             "round": k, **{o: float(row[o]) for o in (*OBJ, "max_rms")}, "feasible": bool(row["feasible"]),
-            **{f"rel_error_{o}": float(last[f"rel_error_{o}"]) for o in OBJ},
+            "sample_id": int(row["sample_id"]), **{f"rel_error_{o}": float(last[f"rel_error_{o}"]) for o in OBJ},
             "prediction": (f"{', '.join(f'{o}_pred' for o in OBJ)} were predicted before this design was simulated, "
-                           f"by the metamodels of round {k - 1}" + (" (the fit stage's)" if k == 1 else "")
-                           + "; those are the final metamodels, which have not seen it")}
-    elif last is not None:
+                           f"by the metamodels of round {k - 1}" + (" (the fit stage's)" if k == 1 else ""))}
+    else:
         out["verified"] = None
-        summary["note"] = "the final chosen point had been simulated before: no fresh prediction to judge it by"
-    summary["designs"] = count_designs(data, len(data) - len(infill), optimum, pareto, ctx)
-    out["refine"] = summary
+        out["note"] = ("no refine round simulated this proposal fresh (refine off, or it had been simulated before): "
+                       "the verify stage checks it")
     return out
+
+
+def count_designs(data, n_samples, record, pareto, ctx):
+    """Distinct designs the pipeline simulates: samples, infill (the front check included) and those verify adds.
+
+    verify simulates the recommendation, the proposal, the baseline, the
+    paper's optimum and, with ``verify.verify_front``, ``verify.front_points``
+    front points (:func:`pipeline.stages.optimize.front_rows`); those not
+    simulated already count.
+    """
+    vsec = ctx.config.verify
+    X = [[float(d[v]) for v in DESIGN_VARIABLES]
+         for d in (record["design"], record["proposal"]["design"], BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN)]
+    if vsec.verify_front and len(pareto):
+        X += pareto[list(DESIGN_VARIABLES)].to_numpy(float)[front_rows(pareto, vsec.front_points)].tolist()
+    batch = _Batch(_unit(data[list(DESIGN_VARIABLES)].to_numpy(float), ctx), ctx)
+    verified_new = sum(batch.add(x, "verify") for x in X)
+    return {"samples": int(n_samples), "infill": int(len(data) - n_samples), "verify_new": int(verified_new),
+            "total_distinct": int(len(data) + verified_new),
+            "note": "distinct designs run on the full model: samples + infill (the front check included) + those "
+                    "verify adds (the baseline and the paper's optimum, unless simulated before)"}
+
+
+def _record(optimum, infill, history, summary, data, responses, models, pareto, ctx):
+    """``optimum.json``: the recommendation, the metamodels' last proposal beside it, refine's summary."""
+    proposal = _proposal_record(optimum, infill, history)
+    rec = recommend(data, infill, models, ctx)
+    if rec is None:  # nothing feasible on the full model: the proposal is all there is, and it says so
+        rec = {k: optimum.get(k) for k in ("design", "L2", *(f"{r.name}_pred" for r in RESPONSES))}
+        rec.update(selection=optimum.get("selection"), feasible=False, recommendation={
+            "basis": "no design the run simulated is feasible on the full model: the metamodels' last proposal "
+                     "stands in, unverified by any feasible design", "decision_set": []})
+    out = {**rec, "proposal": proposal}
+    summary["designs"] = count_designs(data, len(responses), out, pareto, ctx)
+    out["refine"] = summary
+    return jsonable(out)
 
 
 def run(inputs, section, ctx, round_stores):
@@ -382,8 +576,11 @@ def run(inputs, section, ctx, round_stores):
     if not isinstance(models, Metamodels):
         models = Metamodels(models, {r: {"model": getattr(m, "name", type(m).__name__), "refit": "fit stage"}
                                      for r, m in models.items()})
+    def full_model(X, reasons, first_id, round_no):
+        return simulate_round(X, reasons, first_id, round_no, section, ctx, round_stores)
+
     infill, history, models, pareto, optimum = refine(
         inputs["responses.parquet"], models, inputs["pareto_initial.csv"], inputs["optimum_initial.json"],
-        section, ctx, round_stores)
+        section, ctx, full_model)
     return {"infill.parquet": infill, "refine_history.csv": history, "metamodels": models,
             "pareto.csv": pareto, "optimum.json": optimum}

@@ -18,6 +18,7 @@ import base64
 import io
 import re
 
+import pandas as pd
 import yaml
 from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
@@ -108,6 +109,20 @@ def captions(runs):
     return {name: text.format(**values) for name, text in FIGURE_CAPTIONS.items()}
 
 
+def _decision_view(optimum):
+    """The recommendation's decision set as a table (None without one)."""
+    rec = optimum.get("recommendation") or {}
+    rows = rec.get("decision_set") or []
+    if not rows:
+        return None
+    table = pd.DataFrame([{"sample": r["sample_id"], "origin": r["origin"], **r["design"],
+                           **{o.name: r[o.name] for o in rt.OBJECTIVES}, "chosen": "yes" if r["chosen"] else ""}
+                          for r in rows])
+    return table_view(table, f"The decision set: verified-front designs within {rec['decision_share']:.0%} of the "
+                             "front's range of the recommendation in every objective", {o.name: sig(5)
+                                                                                      for o in rt.OBJECTIVES})
+
+
 def run_tables(inputs, manifest, ctx, comparison):
     """The report's tables, formatted for the templates: key -> :class:`TableView`; and the CSV frames."""
     validation, sobol, ver = inputs["validation.csv"], inputs["sobol.csv"], inputs["verification.csv"]
@@ -127,10 +142,13 @@ def run_tables(inputs, manifest, ctx, comparison):
         "sobol": table_view(st, "Sobol indices computed on the final (refined) metamodels "
                                 f"({ctx.config.sensitivity.confidence:.0%} "
                                 "bootstrap confidence intervals)", {c: sig(3) for c in st.columns[2:9]}),
-        "optimum": table_view(t1, "Design variables: baseline, our optimum, the paper's optimum",
+        "decision": _decision_view(inputs["optimum.json"]),
+        "optimum": table_view(t1, "Design variables: baseline, our recommendation, the paper's optimum",
                               {"change [%]": pct, "paper's change [%]": pct}),
-        "verification": table_view(t2, "Objectives at the optimum: metamodel and full model",
+        "verification": table_view(t2, "Objectives of the recommendation on the full model; the metamodels' last "
+                                       "proposal, predicted before it was simulated, against the full model",
                                    {"relative error [%]": lambda v: pct(v, 2), "metamodel predicted": six,
+                                    "recommendation (full model)": six,
                                     "verification (full model)": six, "paper predicted": six,
                                     "paper verified": six}),
         "readings": table_view(rt.readings_table(ver), "Both readings on our full model, from one run of every "
@@ -157,6 +175,7 @@ def document(inputs, manifest, ctx, runs, tables, images):
                       "uri": "data:image/png;base64," + base64.b64encode(png).decode("ascii")}
                for name, png in images.items()}
     front = ver[ver["role"] == "pareto"]
+    proposal = inputs["optimum.json"].get("proposal") or inputs["optimum.json"]
     return {
         "title": f"ISU robust design study: run '{cfg.run.name}'",
         "paper": paper, "cfg": cfg, "ctx": ctx, "runs": runs, "tables": tables, "figures": figures,
@@ -173,8 +192,10 @@ def document(inputs, manifest, ctx, runs, tables, images):
         "n_feasible": int(responses["feasible"].astype(bool).sum()),
         "optimum": inputs["optimum.json"], "opt": rt.role(ver, "optimum").to_dict(),
         "base": rt.role(ver, "baseline").to_dict(), "obj": {o.name: o for o in rt.OBJECTIVES},
-        "polish": inputs["optimum.json"].get("polish") or {},
-        "n_front": inputs["optimum.json"].get("n_front", len(inputs["pareto.csv"])),
+        "recommendation": inputs["optimum.json"].get("recommendation") or {},
+        "proposal": proposal, "proposal_verified": proposal.get("verified"),
+        "polish": proposal.get("polish") or {},
+        "n_front": proposal.get("n_front", len(inputs["pareto.csv"])),
         "front": {"n": len(front), "f1_error": 100 * front["rel_error_f1"].abs().median(),
                   "f2_error": 100 * front["rel_error_f2"].abs().median(),
                   "n_feasible": int(front["feasible"].astype(bool).sum())} if len(front) else None,

@@ -38,6 +38,10 @@ class Run:
         ver = inputs["verification.csv"]
         self.base, self.opt, self.pap = (role(ver, r) for r in ("baseline", "optimum", "paper_optimum"))
         self.optimum = inputs["optimum.json"]
+        # Table 2 is the metamodel's error at the optimum it found: our metamodels' last proposal
+        has_proposal = (ver["role"] == "proposal").any()
+        self.prop = role(ver, "proposal") if has_proposal else self.opt
+        self.proposal = self.optimum.get("proposal") or self.optimum
         self.conditions = conditions_note(ctx.study.conditions)
 
     def study(self, T):
@@ -47,6 +51,11 @@ class Run:
     @cached_property
     def opt_missing(self):
         return None if self.opt["status"] == "ok" else f"our optimum failed on the full model: {self.opt['message']}"
+
+    @cached_property
+    def prop_missing(self):
+        return (None if self.prop["status"] == "ok"
+                else f"the metamodels' proposal failed on the full model: {self.prop['message']}")
 
     @cached_property
     def base_missing(self):
@@ -278,15 +287,15 @@ def _table2_rows():
     for r in OBJECTIVE_NAMES:
         unit, name = objective(r).unit, TABLE2_NAMES[r]
         rows += [Row(f"optimum {name}, metamodel predicted [{unit}] (Table 2)", paper.TABLE2[f"{r}_pred"],
-                     partial(lambda r, run: run.optimum[f"{r}_pred"], r), lambda run: run.t2_reason),
+                     partial(lambda r, run: run.proposal[f"{r}_pred"], r), lambda run: run.t2_reason),
                  Row(f"optimum {name}, verified on the full model [{unit}] (Table 2)", paper.TABLE2[r],
-                     partial(lambda r, run: run.opt[r], r), lambda run: run.t2_reason,
-                     missing=lambda run: run.opt_missing)]
+                     partial(lambda r, run: run.prop[r], r), lambda run: run.t2_reason,
+                     missing=lambda run: run.prop_missing)]
     rows += [Row(f"optimum {r}: relative error of the metamodel [%] (Table 2, '{paper.TABLE2_MAX_ERROR.wording}')",
-                 paper.table2_error_percent(r), partial(lambda r, run: 100 * run.opt[f"rel_error_{r}"], r),
-                 partial(lambda r, run: f"our metamodel at our optimum "
+                 paper.table2_error_percent(r), partial(lambda r, run: 100 * run.prop[f"rel_error_{r}"], r),
+                 partial(lambda r, run: f"our metamodels at their last proposal, predicted before it was simulated "
                                         f"({selected_note(run.inputs['validation.csv'], r)})", r),
-                 atol=AGREE_ATOL_PP, missing=lambda run: run.opt_missing) for r in OBJECTIVE_NAMES]
+                 atol=AGREE_ATOL_PP, missing=lambda run: run.prop_missing) for r in OBJECTIVE_NAMES]
     return rows
 
 

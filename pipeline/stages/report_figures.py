@@ -168,7 +168,8 @@ def fig15_improvement(verification):
 
 
 def pareto_front(pareto, verification, optimum):
-    """The predicted Pareto front, its verification on the full model, the baseline and the optimum."""
+    """The predicted Pareto front, its verification on the full model, the baseline, the metamodels' last proposal
+    and the recommendation (chosen on the verified front)."""
     fig = Figure(figsize=(8, 5.5), layout="constrained")
     ax = fig.subplots()
     p = pareto.sort_values("f1_pred")
@@ -191,11 +192,16 @@ def pareto_front(pareto, verification, optimum):
     if base is not None:
         ax.scatter([base["f1"]], [base["f2"]], s=110, marker="s", color="0.4", edgecolor="black", zorder=5,
                    label=f"baseline, full model ({base['f1']:.3g}, {base['f2']:.4g} N)")
-    ax.scatter([optimum["f1_pred"]], [optimum["f2_pred"]], s=160, marker="*", facecolor="none",
-               edgecolor="tab:orange", lw=1.5, zorder=6, label="chosen optimum, metamodel")
+    proposal = optimum.get("proposal") or optimum
+    ax.scatter([proposal["f1_pred"]], [proposal["f2_pred"]], s=120, marker="P", facecolor="none",
+               edgecolor="tab:brown", lw=1.2, zorder=6, label="the metamodels' last proposal, predicted")
+    prop = role(verification, "proposal") if (verification["role"] == "proposal").any() else None
+    if prop is not None:
+        ax.scatter([prop["f1"]], [prop["f2"]], s=120, marker="P", color="tab:brown", edgecolor="black", zorder=6,
+                   label=f"the proposal, full model ({prop['f1']:.3g}, {prop['f2']:.4g} N)")
     if opt is not None:
-        ax.scatter([opt["f1"]], [opt["f2"]], s=160, marker="*", color="tab:orange", edgecolor="black", zorder=6,
-                   label=f"chosen optimum, full model ({opt['f1']:.3g}, {opt['f2']:.4g} N)")
+        ax.scatter([opt["f1"]], [opt["f2"]], s=180, marker="*", color="tab:orange", edgecolor="black", zorder=7,
+                   label=f"recommendation, full model ({opt['f1']:.3g}, {opt['f2']:.4g} N)")
     if pap is not None and np.isfinite(pap["f1"]):
         ax.scatter([pap["f1"]], [pap["f2"]], s=80, marker="D", color="tab:purple", edgecolor="black", zorder=5,
                    label=f"paper's optimum on our model ({pap['f1']:.3g}, {pap['f2']:.4g} N)")
@@ -217,8 +223,7 @@ def pareto_designs(pareto, optimum, lower, upper, L2_limits):
     for ax, name in zip(axes, names):
         s = VARIABLE_SCALE[name]
         ax.plot(p["f1_pred"], p[name] * s, "o-", ms=3.5, lw=0.8, color="tab:blue")
-        ax.axhline(design[name] * s, color="tab:orange", lw=1.2, ls="--", label="chosen optimum")
-        ax.axvline(optimum["f1_pred"], color="tab:orange", lw=0.6, ls=":")
+        ax.axhline(design[name] * s, color="tab:orange", lw=1.2, ls="--", label="recommendation")
         if name in DESIGN_VARIABLES:
             j = DESIGN_VARIABLES.index(name)
             for b in (lower[j], upper[j]):

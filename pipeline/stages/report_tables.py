@@ -101,15 +101,18 @@ def optimum_table(optimum, params):
 
 
 def verification_table(verification):
-    """Table 2 of the paper: objective, metamodel prediction, full model, relative error."""
+    """Table 2 of the paper: per objective, the recommendation on the full model, and the metamodels' last
+    proposal (predicted before it was simulated) against the full model, with its relative error."""
     opt = role(verification, "optimum")
+    prop = role(verification, "proposal") if (verification["role"] == "proposal").any() else opt
     items = [(o.name, f"{o.label} [{o.unit}]") for o in OBJECTIVES]
     items.append(("max_rms", "max RMS over the conditions [m/s^2]"))
     rows = []
     for r, label in items:
         t2_pred, t2 = paper.TABLE2.get(f"{r}_pred"), paper.TABLE2.get(r)
-        rows.append({"objective": label, "metamodel predicted": opt[f"{r}_pred"], "verification (full model)": opt[r],
-                     "relative error [%]": 100.0 * opt[f"rel_error_{r}"] if f"rel_error_{r}" in opt else np.nan,
+        rows.append({"objective": label, "recommendation (full model)": opt[r],
+                     "metamodel predicted": prop[f"{r}_pred"], "verification (full model)": prop[r],
+                     "relative error [%]": 100.0 * prop[f"rel_error_{r}"] if f"rel_error_{r}" in prop else np.nan,
                      "paper predicted": t2_pred.value if t2_pred else np.nan,
                      "paper verified": t2.value if t2 else np.nan})
     return pd.DataFrame(rows)
@@ -226,13 +229,14 @@ def _orbit_words(orbit, params):
 
 def refine_table(history):
     """The refine stage's rounds: designs added, errors at the chosen point, hypervolume, time."""
-    cols = {"round": "round", "designs_added": "designs added", "boundary_designs": "of them near the regime boundary",
+    cols = {"round": "round", "designs_added": "designs added", "added": "added (reason: sample ids)",
             "designs_simulated": "designs simulated so far"}
     out = history[list(cols)].rename(columns=cols)
     for o in OBJECTIVES:
         out[f"{o.name} predicted"] = history[f"{o.name}_pred"]
         out[f"{o.name} full model"] = history[f"{o.name}_full"]
         out[f"{o.name} error [%]"] = 100.0 * history[f"rel_error_{o.name}"]
+    out["refuted"] = history["refuted"].map({True: "yes", False: ""})
     out["hypervolume"] = history["hypervolume"]
     out["its change [%]"] = 100.0 * history["hv_rel_change"]
     out["status"] = history["status"]

@@ -1,11 +1,13 @@
-"""Stage 7: the full model at the chosen optimum (paper Section 4.4, Table 2).
+"""The verify stage: the full model at the recommendation (paper Section 4.4, Table 2).
 
-The optimum found on the metamodels is simulated with the full model under
-every study condition, next to the paper's baseline design (Table A1), the
+The recommendation (role ``optimum``: the selection rule on the verified
+front, made by the refine stage) and the metamodels' last proposal (role
+``proposal``) are simulated with the full model under every study
+condition, next to the paper's baseline design (Table A1), the
 paper's own optimum (Table 1, for comparison) and, with ``verify_front``,
 ``front_points`` Pareto points spread evenly along the front in normalised f1
-(:func:`~pipeline.stages.optimize.front_rows`, the rule the refine stage
-picks its infill with; ``all`` or 0: every point), all in one vectorised
+(:func:`~pipeline.stages.optimize.front_rows`, the rule of the refine
+stage's front check; ``all`` or 0: every point), all in one vectorised
 :func:`evaluate_designs` batch
 (identical designs are simulated once). Each design runs the whole grid of
 starts (MODEL.md section 6.1), so both readings of the objectives come from
@@ -28,7 +30,7 @@ from .optimize import front_rows
 from .simulate import study_frames
 
 #: Roles of the verified designs, in the order of the table.
-ROLES = ("optimum", "baseline", "paper_optimum", "pareto")
+ROLES = ("optimum", "proposal", "baseline", "paper_optimum", "pareto")
 #: Roles whose per-condition rows go to the conditions table.
 CONDITION_ROLES = ("optimum", "baseline", "paper_optimum")
 #: Predicted responses, the objectives first (``f1_pred``, ``f2_pred``, ``max_rms_pred``).
@@ -47,6 +49,10 @@ def _design_rows(pareto, optimum, verify_front, front_points="all"):
                      **{c: optimum.get(c) for c in PRED_COLUMNS}})
     except (KeyError, TypeError):
         raise StageError("optimum.json has no complete 'design' (L1, L3, Dz, Dd, n): rerun `make optimize`") from None
+    proposal = optimum.get("proposal") or {}
+    if proposal.get("design"):  # the metamodels' last proposal, beside the recommendation made on verified designs
+        rows.append({"role": "proposal", **{k: float(proposal["design"][k]) for k in DESIGN_VARIABLES},
+                     **{c: proposal.get(c) for c in PRED_COLUMNS}})
     for role, design in (("baseline", BASELINE_DESIGN), ("paper_optimum", PAPER_OPTIMUM_DESIGN)):
         rows.append({"role": role, **{k: float(design[k]) for k in DESIGN_VARIABLES}})
     if verify_front and len(pareto):
@@ -100,8 +106,8 @@ def verify(pareto, optimum, section, ctx):
     Returns
     -------
     table : DataFrame
-        One row per design: ``design_id``, ``role`` (optimum, baseline,
-        paper_optimum, pareto), L1, L3, Dz, Dd [m], n, L2 [m], f1_pred,
+        One row per design: ``design_id``, ``role`` (optimum: the
+        recommendation; proposal; baseline; paper_optimum; pareto), L1, L3, Dz, Dd [m], n, L2 [m], f1_pred,
         f2_pred, max_rms_pred (NaN for the baseline and the paper's optimum),
         f1 [m/s^2], f2 [N], max_rms [m/s^2] (full model, in the study's reading:
         ``study.orbit``), f1_from_rest, f2_from_rest (the orbit the start from

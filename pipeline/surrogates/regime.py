@@ -171,12 +171,12 @@ class _RegimeModel:
         counts = [len(y), 0] if labels is None else [int((~labels).sum()), int(labels.sum())]
         keeps = start is not None and start["two"] and mode != "search"  # a refit of a fit that split
         can_split = labels is not None and min(counts) >= (REGIME_MIN_REFIT if keeps else REGIME_MIN_DESIGNS)
-        if start is not None and (mode == "search" or (start["two"] and not can_split)):
-            start = None  # a fit from scratch, or the regimes changed: nothing to reuse
+        if start is not None and (mode == "search" or start["two"] != can_split):
+            start = None  # a fit from scratch, or the regimes changed (a refit that gained a regime splits): new fits
         self.classifier, self.unsplit = None, None
         if not can_split:
             self.unsplit = "no regime labels" if labels is None else f"a regime has < {REGIME_MIN_DESIGNS} designs"
-        if can_split and (start is None or start["two"]):
+        if can_split:
             choice = None if start is None or mode == "warm" else start["classifier"]
             self.classifier = _fit_classifier(X, labels, self.lower, self.upper, self.seed, choice)
         if self.classifier is not None:

@@ -1,6 +1,7 @@
 """The refine stage on the smoke config with the real model: it says how it stopped, its history
-agrees with its infill designs (errors checked by hand from infill.parquet), a resume after kill -9
-gives the uninterrupted result, and max_rounds 0 leaves the initial front and optimum."""
+agrees with its infill designs (errors checked by hand from infill.parquet), the recommendation is the
+knee of the verified front (found by hand), a resume after kill -9 gives the uninterrupted result, and
+max_rounds 0 leaves the initial front and proposal."""
 import json
 import os
 import shutil
@@ -17,7 +18,7 @@ from pipeline.artifacts import RunFolder
 from pipeline.config import ModelContext, load_config, parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.runner import run_stage
-from pipeline.stages.refine import REFERENCE_FACTOR, boundary_candidates
+from pipeline.stages.refine import boundary_candidates
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SMOKE = os.path.join(ROOT, "configs", "smoke.yaml")
@@ -33,14 +34,20 @@ def _read(path):
 
 def _without_times(opt):
     opt = json.loads(json.dumps(opt))
-    opt["nsga2"].pop("time_s", None)
+    opt["proposal"]["nsga2"].pop("time_s", None)
     return opt
+
+
+def _rounds(infill):
+    """The infill of the rounds (without the front check)."""
+    return infill[infill["reason"] != "front_check"]
 
 
 def test_refine_stops_and_says_why(smoke_run):
     cfg, folder = smoke_run
     sec = cfg.refine
     infill, hist, _, opt = _read(folder.path)
+    infill = _rounds(infill)
     r = opt["refine"]
     assert r["status"] in ("converged", "budget") and r["reason"].startswith(f"round {len(hist)}:")
     met = (hist["within_tolerance"] & (hist["hv_rel_change"] < sec.hv_share)).to_numpy()
@@ -55,13 +62,19 @@ def test_refine_stops_and_says_why(smoke_run):
 
 def test_history_agrees_with_the_infill_and_its_errors_are_pre_simulation(smoke_run):
     cfg, folder = smoke_run
-    infill, hist, pareto, opt = _read(folder.path)
+    infill_all, hist, pareto, opt = _read(folder.path)
+    infill = _rounds(infill_all)
     samples = pd.read_parquet(folder.path / "responses.parquet")
     assert hist["designs_added"].sum() == len(infill)
     assert list(infill.groupby("round").size()) == list(hist.loc[hist["designs_added"] > 0, "designs_added"])
     assert list(hist["designs_simulated"]) == list(len(samples) + hist["designs_added"].cumsum())
-    assert set(samples.columns) | {"round"} == set(infill.columns)
-    X_all = pd.concat([samples, infill])[list(DESIGN_VARIABLES)].to_numpy(float)
+    assert set(samples.columns) | {"round", "reason"} == set(infill.columns)
+    # every design says why it was added, and the history counts them by reason
+    reasons = infill["reason"].str.split(":").str[0]
+    assert set(reasons) <= {"proposal", "miss", "boundary", "front"}
+    for r in ("proposal", "miss", "boundary", "front"):
+        assert list(hist[f"added_{r}"]) == [int((reasons[infill["round"] == k] == r).sum()) for k in hist["round"]]
+    X_all = pd.concat([samples, infill_all])[list(DESIGN_VARIABLES)].to_numpy(float)
     assert len(np.unique(X_all, axis=0)) == len(X_all)  # no design simulated twice
     # round 1 judges the optimize stage's optimum, predicted by the fit stage's metamodels
     first = infill.sort_values("sample_id").iloc[0]
@@ -69,24 +82,26 @@ def test_history_agrees_with_the_infill_and_its_errors_are_pre_simulation(smoke_
     assert [first[v] for v in DESIGN_VARIABLES] == pytest.approx([init["design"][v] for v in DESIGN_VARIABLES])
     assert hist["rel_error_f1"].iloc[0] == pytest.approx((init["f1_pred"] - first["f1"]) / first["f1"], rel=1e-12)
     assert hist["rel_error_f2"].iloc[0] == pytest.approx((init["f2_pred"] - first["f2"]) / first["f2"], rel=1e-12)
-    # the last round: the final optimum, predicted by the final metamodels, which never saw it
+    # the last round: the metamodels' last proposal, predicted by the final metamodels, which never saw it
     k = int(hist["round"].iloc[-1])
     last = infill[infill["round"] == k].sort_values("sample_id").iloc[0]
-    x = np.array([[opt["design"][v] for v in DESIGN_VARIABLES]])
-    assert x[0] == pytest.approx(last[list(DESIGN_VARIABLES)].to_numpy(float))
-    models = RunFolder(cfg).read("metamodels")
-    for o in ("f1", "f2"):
-        pred = float(models[o].predict(x)[0])
-        assert opt[f"{o}_pred"] == pytest.approx(pred, rel=1e-9)
-        assert opt["verified"][o] == last[o]
-        assert hist[f"rel_error_{o}"].iloc[-1] == pytest.approx((pred - last[o]) / last[o], rel=1e-9)
+    prop = opt["proposal"]
+    x = np.array([[prop["design"][v] for v in DESIGN_VARIABLES]])
+    if last["reason"] == "proposal":
+        assert x[0] == pytest.approx(last[list(DESIGN_VARIABLES)].to_numpy(float))
+        models = RunFolder(cfg).read("metamodels")
+        for o in ("f1", "f2"):
+            pred = float(models[o].predict(x)[0])
+            assert prop[f"{o}_pred"] == pytest.approx(pred, rel=1e-9)
+            assert prop["verified"][o] == last[o]
+            assert hist[f"rel_error_{o}"].iloc[-1] == pytest.approx((pred - last[o]) / last[o], rel=1e-9)
     ver = pd.read_csv(folder.path / "verification.csv")
-    row = ver[ver["role"] == "optimum"].iloc[0]
-    assert row["rel_error_f1"] == pytest.approx(hist["rel_error_f1"].iloc[-1], rel=1e-9)
+    row = ver[ver["role"] == "proposal"].iloc[0]
+    assert row["f1"] == pytest.approx(prop["verified"]["f1"], rel=1e-12)
     # the hypervolume of the verified front, by hand: rectangles under the feasible staircase
     ref = np.array([opt["refine"]["reference_point"][o] for o in ("f1", "f2")])
     both = pd.concat([samples, infill])
-    ok = both[(both["status"] == "ok") & both["feasible"]]
+    ok = both[(both["status"] == "ok") & both["feasible"].astype(bool)]
     F = ok[["f1", "f2"]].to_numpy(float)
     F = F[np.all(F < ref, axis=1)]
     F = F[np.lexsort((F[:, 1], F[:, 0]))]
@@ -97,10 +112,35 @@ def test_history_agrees_with_the_infill_and_its_errors_are_pre_simulation(smoke_
             best_f2 = f2
     assert hist["hypervolume"].iloc[-1] == pytest.approx(hv, rel=1e-9)
     base = ver[ver["role"] == "baseline"].iloc[0]
-    assert ref == pytest.approx(REFERENCE_FACTOR * np.array([base["f1"], base["f2"]]), rel=1e-12)
+    assert ref == pytest.approx(cfg.audit.reference_factor * np.array([base["f1"], base["f2"]]), rel=1e-12)
     d = opt["refine"]["designs"]
     distinct = np.unique(np.vstack([X_all, ver[list(DESIGN_VARIABLES)].to_numpy(float)]), axis=0)
-    assert d["total_distinct"] == len(distinct) and d["infill"] == len(infill)
+    assert d["total_distinct"] == len(distinct) and d["infill"] == len(infill_all)
+
+
+def test_the_recommendation_is_the_knee_of_the_verified_front(smoke_run):
+    """The verified front and its knee by hand: brute-force non-domination over every design simulated."""
+    cfg, folder = smoke_run
+    infill, _, _, opt = _read(folder.path)
+    samples = pd.read_parquet(folder.path / "responses.parquet")
+    both = pd.concat([samples, infill], ignore_index=True)
+    ok = both[(both["status"] == "ok") & both["feasible"].astype(bool)]
+    F = ok[["f1", "f2"]].to_numpy(float)
+    dominated = [bool(np.any(np.all(F <= f, axis=1) & np.any(F < f, axis=1))) for f in F]
+    front = ok[~np.array(dominated)]
+    Ff = front[["f1", "f2"]].to_numpy(float)
+    Fn = (Ff - Ff.min(axis=0)) / (Ff.max(axis=0) - Ff.min(axis=0))
+    knee = front.iloc[int(np.argmin(Fn.sum(axis=1)))]
+    assert [opt["design"][v] for v in DESIGN_VARIABLES] == pytest.approx(list(knee[list(DESIGN_VARIABLES)]))
+    assert (opt["f1"], opt["f2"]) == (knee["f1"], knee["f2"])  # full-model values, not predictions
+    rec = opt["recommendation"]
+    assert rec["sample_id"] == knee["sample_id"] and rec["n_front"] == len(front)
+    share = cfg.optimize.decision_share
+    close = front[np.all(np.abs(Ff - Ff[int(np.argmin(Fn.sum(axis=1)))]) <= share * np.ptp(Ff, axis=0), axis=1)]
+    assert sorted(d["sample_id"] for d in rec["decision_set"]) == sorted(close["sample_id"])
+    ver = pd.read_csv(folder.path / "verification.csv")
+    row = ver[ver["role"] == "optimum"].iloc[0]  # verify reruns the recommendation: the same numbers
+    assert (row["f1"], row["f2"]) == pytest.approx((opt["f1"], opt["f2"]), rel=1e-12)
 
 
 def _isu(*args, **kw):
@@ -143,11 +183,11 @@ def test_max_rounds_0_keeps_the_initial_front_and_optimum(smoke_run, tmp_path):
     off = load_config(SMOKE, overrides=[f"run.data_dir={tmp_path}", "refine.max_rounds=0"])
     run_stage("refine", off, log=lambda s: None)
     infill, hist, pareto, opt = _read(tmp_path / "smoke")
-    assert len(infill) == 0 and len(hist) == 0 and opt["refine"]["status"] == "off"
+    assert len(_rounds(infill)) == 0 and len(hist) == 0 and opt["refine"]["status"] == "off"
     pd.testing.assert_frame_equal(pareto, pd.read_csv(tmp_path / "smoke" / "pareto_initial.csv"))
     init = json.loads((tmp_path / "smoke" / "optimum_initial.json").read_text())
-    assert opt["design"] == init["design"] and opt["f1_pred"] == init["f1_pred"]
-    assert opt["refine"]["designs"]["infill"] == 0
+    assert opt["proposal"]["design"] == init["design"] and opt["proposal"]["f1_pred"] == init["f1_pred"]
+    assert opt["refine"]["designs"]["infill"] == len(infill) <= cfg.verify.front_points  # the front check only
 
 
 class _Stop:
