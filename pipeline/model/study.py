@@ -181,6 +181,44 @@ class StudyResult:
         return {"rms": rms, "side": side, "stop": stop, "ok": ok, "f1": f1, "f2": f2, "max_rms": max_rms,
                 "feasible": feasible}
 
+    def reading_orbits(self, orbit=None):
+        """Index into ``orbits`` of the entry each condition's RMS is read from, (n, n_cond) int, -1 where none.
+
+        ``orbit`` (default: this result's reading) ``"worst"``: the worst orbit (the condition's first entry);
+        ``"from_rest"``: the one the start from rest reached (:attr:`rest_orbit`).
+        """
+        orbit = self.orbit if orbit is None else orbit
+        if orbit == "from_rest":
+            return self.rest_orbit
+        n, nc = len(self.designs), len(self.conditions)
+        o = self.orbits
+        out = np.full(n * nc, -1, dtype=np.int64)
+        key = o.design * nc + o.condition
+        _, first = np.unique(key, return_index=True)
+        out[key[first]] = first
+        return out.reshape(n, nc)
+
+    def f1_nonperiodic(self, orbit=None):
+        """Whether f1 of each design rests on a non-periodic entry, and how loosely (MODEL.md 6.1: a chaotic
+        window's RMS is only defined to a few per cent).
+
+        Returns
+        -------
+        nonperiodic : ndarray of bool, shape (n,)
+            Some condition's RMS, in the reading ``orbit`` (default: this result's), comes from a
+            non-periodic entry (orbit length 0) (of the conditions that ran, also where f1 is NaN).
+        rms_spread_max : ndarray, shape (n,)
+            The largest ``rms_spread`` of the conditions' reading entries [m/s^2] (0.0 when every one is a
+            periodic orbit; NaN when no condition ran).
+        """
+        k = self.reading_orbits(orbit)
+        ok = k >= 0
+        o = self.orbits
+        periods = np.where(ok, o.orbit_periods[np.maximum(k, 0)], -1) if len(o) else np.full(k.shape, -1)
+        spread = np.where(ok, o.rms_spread[np.maximum(k, 0)], np.nan) if len(o) else np.full(k.shape, np.nan)
+        spread_max = np.where(ok.any(axis=1), np.where(ok, spread, -np.inf).max(axis=1), np.nan)
+        return (periods == 0).any(axis=1), spread_max
+
     def failed_start_reasons(self, i, j):
         """Reasons of the failed starts of design i at condition j, most common first (e.g. ``["arm_vertical"]``)."""
         from .ride import reasons

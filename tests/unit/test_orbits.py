@@ -122,6 +122,43 @@ def test_non_periodic_steady_state_is_one_entry_with_orbit_length_zero():
     assert r.rides.orbit_periods[0] == 0  # the envelope takes the worst orbit's length
 
 
+def test_a_non_periodic_entry_carries_the_spread_of_its_windows():
+    """MODEL.md 6.1: a chaotic window's RMS is only defined to a few per cent. The paper's optimum at 2 Hz: the
+    entry's RMS is the largest of its 9 starts' windows, rms_spread their population deviation, n_windows 9,
+    checked against the starts run one by one (steady_states, no grouping) from the same grid and caps."""
+    st, rs = StudySettings.grid([20.0], [2.0], 0.05), RideSettings()
+    r = evaluate_designs([PAPER_OPTIMUM_DESIGN], st, P, ride_settings=rs)
+    w0, v0, rest = rs.start_states(P.L_JA, P.L_RE)
+    d = PAPER_OPTIMUM_DESIGN
+    cases = ride.build_cases(d["L1"], d["L3"], d["Dz"], d["Dd"], d["n"], 20.0, 2.0, 0.05, P, law_table=rs.law_table)
+    cap = np.where(np.arange(len(w0)) == rest, rs.max_time, rs.start_max_time)
+    own, _ = ride.steady_states(cases.take(np.zeros(len(w0), dtype=int)), rs, y0=np.column_stack([-w0, v0]),
+                                max_time=cap)
+    chaotic = own.method == "non_periodic"
+    assert chaotic.sum() == 9
+    np.testing.assert_array_equal(chaotic, r.starts.orbit == 0)  # the same starts make the entry
+    chaos, calm = r.orbits.to_records()
+    assert chaos["orbit_periods"] == 0 and chaos["n_windows"] == 9
+    assert chaos["rms_acceleration"] == own.rms_acceleration[chaotic].max()  # the value stays the envelope's
+    assert chaos["rms_spread"] == pytest.approx(np.std(own.rms_acceleration[chaotic]), rel=1e-12, abs=0.0)
+    assert 0.0 < chaos["rms_spread"] < 0.05 * chaos["rms_acceleration"]  # a few per cent, not zero
+    assert (calm["orbit_periods"], calm["rms_spread"], calm["n_windows"]) == (1, 0.0, 1)
+    # f1 rests on the chaotic entry in the worst reading, not from rest (the calm orbit)
+    nonperiodic, spread_max = r.f1_nonperiodic()
+    assert nonperiodic[0] and spread_max[0] == chaos["rms_spread"]
+    nonperiodic, spread_max = r.f1_nonperiodic("from_rest")
+    assert not nonperiodic[0] and spread_max[0] == 0.0
+
+
+def test_periodic_orbits_are_one_window_with_no_spread(first_1hz):
+    o = first_1hz.orbits
+    assert np.all(o.orbit_periods == 1) and len(o) == 2
+    assert o.rms_spread.tolist() == [0.0, 0.0] and o.n_windows.tolist() == [1, 1]
+    assert o.n_windows.dtype == np.int64
+    nonperiodic, spread_max = first_1hz.f1_nonperiodic()
+    assert not nonperiodic[0] and spread_max[0] == 0.0
+
+
 def test_from_rest_reading_runs_one_start():
     r = _one(FIRST_OPTIMUM, 20.0, 1.0, 0.05, orbit="from_rest")
     assert r.n_starts[0, 0] == 1 and r.n_orbits[0, 0] == 1 and len(r.starts) == 1
@@ -161,6 +198,13 @@ def test_study_figures_of_model_md_worst_reading():
     assert r.rms[1, one_hz] == pytest.approx([9.9] * 3, abs=0.1)
     assert np.all(np.abs(r.rides.stop_penetration.reshape(3, 9)[1, one_hz] - 0.015) < 0.001)
     assert np.all(r.rides.orbit_periods.reshape(3, 9)[1, [1, 4, 7]] == 0)  # non-periodic at 2 Hz
+    # f1 is flagged exactly when some condition's reading entry (the worst orbit) is the non-periodic one
+    worst = r.reading_orbits()
+    assert [r.orbits.of(i, j)[0] for i in range(3) for j in range(9)] == worst.ravel().tolist()
+    nonperiodic, spread_max = r.f1_nonperiodic()
+    np.testing.assert_array_equal(nonperiodic, (r.orbits.orbit_periods[worst] == 0).any(axis=1))
+    assert nonperiodic.tolist() == [False, True, False]
+    np.testing.assert_array_equal(spread_max, r.orbits.rms_spread[worst].max(axis=1))
     # the first optimum's design variables are rounded in MODEL.md: 0.5 % on f1
     assert r.f1[2] == pytest.approx(12.76, rel=5e-3) and r.f2[2] == pytest.approx(3977, rel=2e-3)
     assert np.all(r.n_orbits[2, one_hz] == 2) and r.worst_differs[2]

@@ -10,7 +10,10 @@ distinct orbits they reach:
   for a k-period orbit against each of its k phase-0 states (so a period-2
   orbit seen from its two phases is one orbit);
 - all starts with a non-periodic steady state form one entry, orbit length 0,
-  with the envelope of their figures;
+  with the envelope of their figures, read from one window per start: the
+  entry carries the spread of its starts' RMS (``rms_spread``, the population
+  deviation) and how many windows it was read from (``n_windows``), because a
+  chaotic window's RMS is only defined to a few per cent;
 - a start that left the reach is failed; the condition fails only when every
   start fails.
 
@@ -71,6 +74,15 @@ class OrbitTable:
         Its phase-0 state (x_s [m], x_s' [m/s]) at the start of the window
         (for the non-periodic entry, its first start's at the start of the
         periods read).
+    rms_spread : ndarray
+        Population standard deviation of the RMS over the windows the entry
+        was read from [m/s^2]: for the non-periodic entry over its starts'
+        windows (its RMS is their largest); 0.0 for a periodic orbit (one
+        window of a converged orbit), and for a non-periodic entry of one
+        start (one window: its spread is not measured).
+    n_windows : ndarray of int
+        How many windows the entry's figures were read from: the non-periodic
+        entry's starts; 1 for a periodic orbit.
     """
 
     design: np.ndarray
@@ -87,9 +99,12 @@ class OrbitTable:
     from_rest: np.ndarray
     settle_time: np.ndarray
     periodic_state: np.ndarray
+    rms_spread: np.ndarray
+    n_windows: np.ndarray
 
     #: The fields of :meth:`to_records`.
-    RECORD_FIELDS = (*RESULT_FIELDS, "orbit_periods", "basin_share", "from_rest", "settle_time")
+    RECORD_FIELDS = (*RESULT_FIELDS, "orbit_periods", "basin_share", "from_rest", "settle_time", "rms_spread",
+                     "n_windows")
 
     def __len__(self):
         return len(self.design)
@@ -230,9 +245,13 @@ def _group(res, orbit_states, rows, rest, scale):
 
 
 def _orbit_figures(res, rows):
-    """Figures of one orbit from its starts ``rows`` (the first one's, or the envelope for the non-periodic entry)."""
-    fig = {name: (ENVELOPE[name](getattr(res, name)[rows]) if res.method[rows[0]] == "non_periodic"
-                  else getattr(res, name)[rows[0]]) for name in RESULT_FIELDS}
+    """Figures of one orbit from its starts ``rows`` (the first one's, or the envelope for the non-periodic entry),
+    with the spread of the RMS over the windows read and their number (one window for a periodic orbit)."""
+    nonperiodic = res.method[rows[0]] == "non_periodic"
+    fig = {name: (ENVELOPE[name](getattr(res, name)[rows]) if nonperiodic else getattr(res, name)[rows[0]])
+           for name in RESULT_FIELDS}
+    fig["rms_spread"] = float(np.std(res.rms_acceleration[rows])) if nonperiodic else 0.0
+    fig["n_windows"] = len(rows) if nonperiodic else 1
     fig["orbit_periods"] = res.orbit_periods[rows[0]]
     fig["settle_time"] = np.max(res.settle_time[rows])
     fig["periodic_state"] = res.periodic_state[rows[0]]
@@ -282,7 +301,7 @@ def condition_orbits(cases, settings: RideSettings, w0, v0, rest, design_index, 
         new_index[order] = base + np.arange(len(members))
         for o in order:
             f = figs[o]
-            for name in (*RESULT_FIELDS, "orbit_periods", "settle_time", "periodic_state"):
+            for name in (*RESULT_FIELDS, "orbit_periods", "settle_time", "periodic_state", "rms_spread", "n_windows"):
                 table[name].append(f[name])
             table["basin_share"].append(len(members[o]) / ns)
             table["from_rest"].append(label[rest] == o)
@@ -306,7 +325,7 @@ def condition_orbits(cases, settings: RideSettings, w0, v0, rest, design_index, 
                            worst=worst, rest_orbit=rest_orbit)
 
 
-_DTYPES = {"design": np.int64, "condition": np.int64, "orbit_periods": np.int64, "from_rest": bool}
+_DTYPES = {"design": np.int64, "condition": np.int64, "orbit_periods": np.int64, "from_rest": bool, "n_windows": np.int64}
 
 
 def _fill_envelope(env, r, figs, order, res, worst_row, settle):
