@@ -19,8 +19,8 @@ from . import StageError
 
 #: Columns of ``simulations.parquet``: one row per design x condition x distinct steady state (orbit).
 SIM_COLUMNS = ["sample_id", "condition_id", "temperature_C", "frequency_Hz", "amplitude_m", "orbit_id",
-               *RESULT_FIELDS, "orbit_periods", "basin_share", "from_rest", "settle_time", "status", "status_code",
-               "reason", "message"]
+               *RESULT_FIELDS, "orbit_periods", "basin_share", "from_rest", "settle_time", "rms_spread", "n_windows",
+               "status", "status_code", "reason", "message"]
 #: Per-condition columns of ``responses.parquet`` (prefix + the condition's label, e.g. ``rms_T20_f1``).
 CONDITION_PREFIXES = ("rms_", "side_", "stop_", "n_orbits_")
 
@@ -43,6 +43,8 @@ def _orbit_rows(result, sample_ids):
         "basin_share": o.basin_share.astype(float),
         "from_rest": o.from_rest.astype(bool),
         "settle_time": o.settle_time.astype(float),
+        "rms_spread": o.rms_spread.astype(float),
+        "n_windows": o.n_windows.astype(np.int64),
         "status": "ok", "status_code": np.zeros(len(o), dtype=np.int64), "reason": "", "message": "",
     }, columns=SIM_COLUMNS)
 
@@ -62,6 +64,7 @@ def _failed_rows(result, sample_ids):
         **{name: np.full(len(k), np.nan) for name in RESULT_FIELDS},
         "orbit_periods": np.zeros(len(k), dtype=np.int64), "basin_share": np.full(len(k), np.nan),
         "from_rest": np.zeros(len(k), dtype=bool), "settle_time": np.full(len(k), np.nan),
+        "rms_spread": np.full(len(k), np.nan), "n_windows": np.zeros(len(k), dtype=np.int64),
         "status": r.status[k].astype(str), "status_code": r.status_code[k].astype(np.int64),
         "reason": r.reason[k].astype(str), "message": r.message[k].astype(str),
     }, columns=SIM_COLUMNS)
@@ -87,16 +90,22 @@ def study_frames(result, ctx, sample_ids):
         One row per design x condition x distinct steady state (:data:`SIM_COLUMNS`): ``orbit_id`` its rank
         by RMS in the condition (0 the worst), the orbit's figures, ``orbit_periods`` (0: the non-periodic
         entry), ``basin_share`` (share of the condition's starts reaching it), ``from_rest`` (the start from
-        rest reached it), ``settle_time``. A condition whose every start failed is one row with ``status``
-        "failed", ``orbit_id`` -1, its ``status_code`` (int64), ``reason`` (its name) and ``message``, and
-        no figures. Sorted by sample_id, condition_id, orbit_id.
+        rest reached it), ``settle_time``, ``rms_spread`` [m/s^2] and ``n_windows`` (the population deviation
+        of the RMS over the windows the entry was read from and their number: the non-periodic entry's
+        starts; 0.0 and 1 for a periodic orbit). A condition whose every start failed is one row with
+        ``status`` "failed", ``orbit_id`` -1, its ``status_code`` (int64), ``reason`` (its name) and
+        ``message``, and no figures (``rms_spread`` NaN, ``n_windows`` 0). Sorted by sample_id,
+        condition_id, orbit_id.
     responses : DataFrame
         One row per design: design, L2, status, reason (the first failed condition's, "" when ok), message,
         f1, f2, max_rms (of the study's reading), per condition (labels as ``rms_T20_f1``) the RMS
         ``rms_*`` (the worst orbit's; from rest with ``orbit: from_rest``), the peak side force ``side_*`` [N]
         (over every orbit), ``stop_*`` (the worst orbit rides a travel stop) and ``n_orbits_*``; feasible,
         stop_contact (some orbit rides a stop in some condition), worst_differs (in some condition the worst
-        orbit's RMS differs from the start from rest's), n_failed (failed conditions), n_failed_starts.
+        orbit's RMS differs from the start from rest's), n_failed (failed conditions), n_failed_starts,
+        f1_nonperiodic (some condition's RMS in f1, in the study's reading, is a non-periodic entry's, only
+        defined to a few per cent) and f1_rms_spread_max (the largest rms_spread of those entries [m/s^2],
+        0.0 when every one is a periodic orbit).
     """
     n, nc = len(result.designs), len(result.conditions)
     r = result.rides
@@ -124,6 +133,7 @@ def study_frames(result, ctx, sample_ids):
     resp["worst_differs"] = result.worst_differs.astype(bool)
     resp["n_failed"] = (r.status.reshape(n, nc) != "ok").sum(axis=1).astype(np.int64)
     resp["n_failed_starts"] = result.n_failed_starts.sum(axis=1).astype(np.int64)
+    resp["f1_nonperiodic"], resp["f1_rms_spread_max"] = result.f1_nonperiodic()
     return sims, resp
 
 

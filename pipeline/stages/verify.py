@@ -66,7 +66,8 @@ def _design_rows(pareto, optimum, verify_front, front_points="all"):
 
 def _readings(result, resp, ctx):
     """``resp`` with both readings' objectives (:data:`READING_COLUMNS`) and, when the study reads from rest,
-    its f1, f2, max_rms, feasible and per-condition RMS, side force and stop flag in that reading."""
+    its f1, f2, max_rms, feasible, f1_nonperiodic, f1_rms_spread_max and per-condition RMS, side force and
+    stop flag in that reading."""
     rest = result.from_rest_reading()
     resp = resp.copy()
     for o in OBJECTIVES:
@@ -74,6 +75,7 @@ def _readings(result, resp, ctx):
     if ctx.study.orbit == "from_rest":
         for name in ("f1", "f2", "max_rms", "feasible"):
             resp[name] = rest[name]
+        resp["f1_nonperiodic"], resp["f1_rms_spread_max"] = result.f1_nonperiodic("from_rest")
         for j, label in enumerate(ctx.condition_labels()):
             suffix = label.removeprefix("rms_")
             resp[label], resp["side_" + suffix], resp["stop_" + suffix] = (rest[k][:, j] for k in ("rms", "side", "stop"))

@@ -50,7 +50,7 @@ def test_simulate_artifacts_have_their_columns(reference_run):
         assert col in sims.columns
     for col in ("sample_id", "L1", "L3", "Dz", "Dd", "n", "L2", "f1", "f2", "max_rms", "rms_T20_f2",
                 "rms_T120_f2", "side_T20_f2", "stop_T20_f2", "n_orbits_T20_f2", "feasible", "status",
-                "worst_differs", "n_failed_starts"):
+                "worst_differs", "n_failed_starts", "f1_nonperiodic", "f1_rms_spread_max"):
         assert col in resp.columns
     ok = resp["status"] == "ok"
     # f1 recomputed from the per-condition values (population deviation, lambda 3)
@@ -78,6 +78,10 @@ def test_one_row_per_orbit_and_the_responses_agree_with_them(reference_run):
         assert d[f"stop_{label}"] == (c["stop_penetration"].iloc[0] > 0)  # the worst orbit rides a stop
         if d["n_failed_starts"] == 0:  # no start fails at 0.05 m here: the basins cover the 15 starts
             assert c["from_rest"].sum() == 1 and c["basin_share"].sum() == pytest.approx(1.0)
+        periodic = c["orbit_periods"] > 0  # one window of a converged orbit; the non-periodic entry one per start
+        assert (c.loc[periodic, "rms_spread"] == 0.0).all() and (c.loc[periodic, "n_windows"] == 1).all()
+        chaos = c.loc[~periodic]
+        assert (chaos["n_windows"] == (chaos["basin_share"] * 15).round()).all() and chaos["rms_spread"].ge(0).all()
         several += len(c) > 1
     assert several > 0  # the smoke sample has designs with a hidden orbit at 2 Hz
     # worst_differs: the worst orbit's RMS is not the one from rest in some condition
@@ -85,6 +89,27 @@ def test_one_row_per_orbit_and_the_responses_agree_with_them(reference_run):
     worst = sims[sims["orbit_id"] == 0].set_index(["sample_id", "condition_id"])["rms_acceleration"]
     differs = (np.abs(worst - rest.reindex(worst.index)) > 1e-3 * worst).groupby(level=0).any()
     pd.testing.assert_series_equal(differs, resp["worst_differs"], check_names=False)
+    # f1_nonperiodic: some condition's worst orbit (the RMS in f1) is the non-periodic entry
+    worst = sims[sims["orbit_id"] == 0].groupby("sample_id")
+    pd.testing.assert_series_equal(worst["orbit_periods"].apply(lambda k: (k == 0).any()), resp["f1_nonperiodic"],
+                                   check_names=False)
+    pd.testing.assert_series_equal(worst["rms_spread"].max(), resp["f1_rms_spread_max"], check_names=False)
+
+
+def test_a_chaotic_condition_is_flagged_in_the_frames():
+    """The paper's optimum at 2 Hz (MODEL.md 6.1): its worst steady state is the non-periodic entry of 9 starts,
+    so f1 rests on a chaotic window's RMS in the worst reading; from rest it reaches a calm orbit."""
+    from pipeline.model import PAPER_OPTIMUM_DESIGN
+
+    for orbit, flagged in (("worst", True), ("from_rest", False)):
+        ctx = ModelContext(parse_config({"study": {"temperatures_C": [20], "frequencies_Hz": [2], "orbit": orbit}}))
+        result = evaluate_designs([PAPER_OPTIMUM_DESIGN], ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
+        sims, resp = study_frames(result, ctx, [3])
+        (d,) = resp.to_dict("records")
+        entry = sims.iloc[0]  # the worst orbit; from rest the one orbit
+        assert d["f1_nonperiodic"] == flagged and (entry["orbit_periods"] == 0) == flagged
+        assert d["f1_rms_spread_max"] == entry["rms_spread"] and (entry["rms_spread"] > 0) == flagged
+        assert entry["n_windows"] == (9 if flagged else 1)
 
 
 # A soft short-armed design at 0.2 m, 2 Hz, 20 degC: 8 of its 15 starts (the start from rest among them) take
@@ -107,6 +132,8 @@ def test_failed_starts_and_failed_conditions_in_the_frames():
     (row,) = short.to_dict("records")
     assert row["status"] == "failed" and row["orbit_id"] == -1 and row["reason"] == "invalid_design"
     assert np.isnan(row["rms_acceleration"]) and row["message"]
+    assert np.isnan(row["rms_spread"]) and row["n_windows"] == 0  # no window read
+    assert resp.set_index("sample_id").loc[7, "f1_rms_spread_max"] == 0.0  # its one orbit is periodic
 
 
 def test_same_config_gives_identical_samples_and_responses(reference_run, tmp_path):

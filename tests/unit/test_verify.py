@@ -261,3 +261,10 @@ def test_both_readings_come_from_one_run(verified, worst):
     c = worst[1]
     c = c[(c["role"] == "optimum") & c["from_rest"]]
     assert opt["f2_from_rest"] == c["max_side_force"].max()
+    # the paper's optimum at 2 Hz: its worst steady state is the non-periodic entry, the start from rest's a calm
+    # orbit (MODEL.md 6.1), so only the worst reading's f1 rests on a chaotic window's RMS
+    paper_rest, paper_worst = rest.iloc[2], worst_table.iloc[2]
+    assert paper_worst["role"] == "paper_optimum" and bool(paper_worst["f1_nonperiodic"])
+    assert not bool(paper_rest["f1_nonperiodic"]) and paper_rest["f1_rms_spread_max"] == 0.0
+    chaos = worst[1][(worst[1]["role"] == "paper_optimum") & (worst[1]["orbit_periods"] == 0)]
+    assert len(chaos) == 1 and paper_worst["f1_rms_spread_max"] == chaos["rms_spread"].iloc[0] > 0
