@@ -8,7 +8,8 @@ argument, the value and what is allowed, and exits with code 2.
 ``isu evaluate --json`` is a contract (an independent implementation of
 MODEL.md is checked against it): the reading (``orbit``: ``worst`` or
 ``from_rest``), per condition its figures (in the worst reading the envelope
-over its orbits), the ``orbits`` list (:data:`ORBIT_KEYS`, largest RMS first),
+over its orbits, and the spread of the RMS of the entry it is read from:
+:data:`SPREAD_KEYS`), the ``orbits`` list (:data:`ORBIT_KEYS`, largest RMS first),
 ``n_orbits``, ``n_starts``, ``n_failed_starts``; the objectives, ``feasible``
 and the ``violations`` that make a design infeasible
 (:meth:`~pipeline.model.study.StudyResult.violations`).
@@ -118,7 +119,11 @@ def _model_inputs(args):
 
 #: Figures of each orbit in the ``orbits`` list of ``isu evaluate --json`` (the contract MODEL.md is checked by).
 ORBIT_KEYS = ("rms_acceleration", "peak_acceleration", "max_side_force", "travel_min", "travel_max",
-              "stop_penetration", "stop_force_peak", "orbit_periods", "basin_share", "from_rest")
+              "stop_penetration", "stop_force_peak", "orbit_periods", "basin_share", "from_rest", "rms_spread",
+              "n_windows")
+#: What each condition says of the entry its RMS is read from (the worst orbit; from rest, the rest start's):
+#: the spread of the RMS over the windows read [m/s^2] and their number (a periodic orbit: 0.0 and 1).
+SPREAD_KEYS = ("rms_spread", "n_windows")
 #: Figures of each condition (in the worst reading the envelope over its orbits).
 CONDITION_KEYS = ("rms_acceleration", "peak_acceleration", "max_side_force", "travel_min", "travel_max",
                   "stop_penetration", "stop_force_peak", "orbit_periods", "settle_time")
@@ -135,15 +140,20 @@ def _orbits_of(res, i, j):
 
 def _condition_docs(res, settings, i=0):
     """Per condition of design i: the condition, status, figures (in the worst reading the envelope over
-    its orbits), ``orbits``, ``n_orbits``, ``n_starts``, ``n_failed_starts``."""
+    its orbits), ``rms_spread`` and ``n_windows`` of the entry its RMS is read from (:data:`SPREAD_KEYS`),
+    ``orbits``, ``n_orbits``, ``n_starts``, ``n_failed_starts``."""
     r, nc = res.rides, len(settings.conditions)
+    read = res.reading_orbits()[i]
     conds = []
     for j, c in enumerate(settings.conditions):
         k = i * nc + j
         orbits, counts = _orbits_of(res, i, j)
+        spread = ({key: getattr(res.orbits, key)[read[j]] for key in SPREAD_KEYS} if read[j] >= 0
+                  else {"rms_spread": None, "n_windows": 0})
         conds.append({"temperature_C": c.temperature_C, "frequency_Hz": c.frequency_Hz,
                       "amplitude_m": c.amplitude_m, "status": str(r.status[k]), "message": str(r.message[k]),
-                      **{key: getattr(r, key)[k] for key in CONDITION_KEYS}, "orbits": orbits, **counts})
+                      **{key: getattr(r, key)[k] for key in CONDITION_KEYS}, **spread, "orbits": orbits,
+                      **counts})
     return conds
 
 
@@ -176,13 +186,17 @@ def cmd_evaluate(args):
 
 
 def _orbits_note(c):
-    """'  2 orbits: 7.73 / 1.13 from rest' for a condition with more than one orbit (RMS [m/s^2], largest first),
-    and '  8 of 15 starts failed' when some (not all) of its starts failed."""
+    """'  2 orbits: 7.73 / 1.13 from rest' for a condition with more than one orbit or a non-periodic one (RMS
+    [m/s^2], largest first; a non-periodic entry with the spread of its windows' RMS: '8.18 non-periodic (sd
+    0.12 over 9 windows)'), and '  8 of 15 starts failed' when some (not all) of its starts failed."""
     note = ""
-    if len(c["orbits"]) > 1:
-        rms = " / ".join(_fmt(o["rms_acceleration"], ".3g") + ("" if o["orbit_periods"] else " non-periodic")
-                         + (" from rest" if o["from_rest"] else "") for o in c["orbits"])
-        note += f"  {len(c['orbits'])} orbits: {rms}"
+    orbits = c["orbits"]
+    if len(orbits) > 1 or any(o["orbit_periods"] == 0 for o in orbits):
+        rms = " / ".join(_fmt(o["rms_acceleration"], ".3g")
+                         + ("" if o["orbit_periods"] else
+                            f" non-periodic (sd {_fmt(o['rms_spread'], '.2g')} over {o['n_windows']} windows)")
+                         + (" from rest" if o["from_rest"] else "") for o in orbits)
+        note += f"  {len(orbits)} orbit{'s' if len(orbits) > 1 else ''}: {rms}"
     if c["status"] == "ok" and c["n_failed_starts"]:
         note += f"  {c['n_failed_starts']} of {c['n_starts']} starts failed"
     return note

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pipeline.cli import main
+from pipeline.model import PAPER_OPTIMUM_DESIGN
 
 BASE = "L1=0.4,L3=0.23,Dz=0.003,Dd=0.005,n=3"
 SMOKE = str(Path(__file__).resolve().parents[2] / "configs" / "smoke.yaml")
@@ -198,13 +199,15 @@ def _config_file(tmp_path, raw):
 
 CONDITION_KEYS = {"temperature_C", "frequency_Hz", "amplitude_m", "status", "message", "rms_acceleration",
                   "peak_acceleration", "max_side_force", "travel_min", "travel_max", "stop_penetration",
-                  "stop_force_peak", "orbit_periods", "settle_time", "orbits", "n_orbits", "n_starts",
-                  "n_failed_starts"}
+                  "stop_force_peak", "orbit_periods", "settle_time", "rms_spread", "n_windows", "orbits",
+                  "n_orbits", "n_starts", "n_failed_starts"}
 ORBIT_KEYS = {"rms_acceleration", "peak_acceleration", "max_side_force", "travel_min", "travel_max",
-              "stop_penetration", "stop_force_peak", "orbit_periods", "basin_share", "from_rest"}
+              "stop_penetration", "stop_force_peak", "orbit_periods", "basin_share", "from_rest", "rms_spread",
+              "n_windows"}
 # The optimum of the study's first full run (MODEL.md 6.1): at 20 degC, 1 Hz, 0.05 m a calm orbit from rest
 # (RMS 1.13) and, from the bump start and most others, an orbit riding the rebound stop (RMS 7.73, 11 mm).
 FIRST_OPTIMUM = "L1=0.594,L3=0.360,Dz=0.00323,Dd=0.00866,n=4"
+PAPER_OPTIMUM = ",".join(f"{k}={v}" for k, v in PAPER_OPTIMUM_DESIGN.items())
 # A soft short-armed design at 0.2 m, 2 Hz, 20 degC: 8 of the 15 starts (the start from rest among them) take
 # the arm to the vertical, the other 7 reach one orbit riding both stops.
 BREAKS = ("L1=0.3561,L3=0.3078,Dz=0.0057,Dd=0.0106,n=5", "--temperature", "20", "--frequency", "2",
@@ -229,6 +232,7 @@ def test_evaluate_json_keys_in_both_readings(capsys, orbit, n_starts):
     (o,) = c["orbits"]  # the baseline has one steady state here (MODEL.md section 7)
     assert set(o) == ORBIT_KEYS and o["from_rest"] is True and o["basin_share"] == 1.0
     assert o["rms_acceleration"] == c["rms_acceleration"] == pytest.approx(1.04, abs=0.01)
+    assert o["rms_spread"] == c["rms_spread"] == 0.0 and o["n_windows"] == c["n_windows"] == 1  # a periodic orbit
 
 
 def test_the_config_gives_the_default_reading(capsys, tmp_path):
@@ -260,6 +264,24 @@ def test_a_design_with_two_orbits_lists_both(capsys):
         assert r[key] == pytest.approx(calm[key], rel=1e-3, abs=1e-6), key
 
 
+def test_a_chaotic_condition_carries_its_spread(capsys):
+    """The paper's optimum at 2 Hz (MODEL.md 6.1): 9 of the 15 starts in a non-periodic motion on the rebound
+    stop, read from 9 windows whose RMS spread by a few per cent; the start from rest on a calm orbit."""
+    worst = _evaluate(capsys, PAPER_OPTIMUM, "--temperature", "20", "--frequency", "2")
+    (c,) = worst["conditions"]
+    chaos, calm = c["orbits"]
+    assert chaos["orbit_periods"] == 0 and chaos["n_windows"] == 9 and chaos["basin_share"] == pytest.approx(9 / 15)
+    assert 0.0 < chaos["rms_spread"] < 0.05 * chaos["rms_acceleration"]
+    assert (calm["rms_spread"], calm["n_windows"]) == (0.0, 1)
+    assert (c["rms_spread"], c["n_windows"]) == (chaos["rms_spread"], 9)  # the condition is read on the worst
+    rest = _evaluate(capsys, PAPER_OPTIMUM, "--temperature", "20", "--frequency", "2", "--orbit", "from_rest")
+    (r,) = rest["conditions"]
+    assert (r["rms_spread"], r["n_windows"]) == (0.0, 1) and r["orbits"][0]["orbit_periods"] == 1
+    code, out, _ = run_cli(capsys, "evaluate", "--design", PAPER_OPTIMUM, "--temperature", "20", "--frequency", "2")
+    row = next(line for line in out.splitlines() if line.split()[:2] == ["20", "2"])
+    assert code == 0 and f"non-periodic (sd {chaos['rms_spread']:.2g} over 9 windows) / 0.71 from rest" in row
+
+
 def test_the_table_names_the_orbits(capsys):
     code, out, _ = run_cli(capsys, "evaluate", "--design", FIRST_OPTIMUM, "--temperature", "20", "--frequency", "1")
     row = next(line for line in out.splitlines() if line.split()[:2] == ["20", "1"])
@@ -278,5 +300,6 @@ def test_a_failed_start_is_a_violation_in_the_worst_reading_only(capsys):
     rest = _evaluate(capsys, *BREAKS, "--orbit", "from_rest")
     (r,) = rest["conditions"]
     assert r["status"] == "failed" and r["orbits"] == [] and r["n_failed_starts"] == 1
+    assert r["rms_spread"] is None and r["n_windows"] == 0  # no window read
     assert [v["constraint"] for v in rest["violations"]] == ["L2_min", "condition_failed"]
     assert rest["feasible"] is worst["feasible"] is False
