@@ -92,7 +92,8 @@ def study_frames(result, ctx, sample_ids):
         entry), ``basin_share`` (share of the condition's starts reaching it), ``from_rest`` (the start from
         rest reached it), ``settle_time``, ``rms_spread`` [m/s^2] and ``n_windows`` (the population deviation
         of the RMS over the windows the entry was read from and their number: the non-periodic entry's
-        starts; 0.0 and 1 for a periodic orbit). A condition whose every start failed is one row with
+        starts; 0.0 and 1 for a periodic orbit, and 0.0 for a non-periodic entry of one window, whose
+        spread is not measured). A condition whose every start failed is one row with
         ``status`` "failed", ``orbit_id`` -1, its ``status_code`` (int64), ``reason`` (its name) and
         ``message``, and no figures (``rms_spread`` NaN, ``n_windows`` 0). Sorted by sample_id,
         condition_id, orbit_id.

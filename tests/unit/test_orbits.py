@@ -4,6 +4,8 @@ Independent values: MODEL.md's figures (from an independent implementation of
 revision 4.1), a tight-tolerance solve_ivp integration (pipeline.model.ride_scipy)
 started from the same states, and the same grid run without early assignment.
 """
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -148,6 +150,16 @@ def test_a_non_periodic_entry_carries_the_spread_of_its_windows():
     assert nonperiodic[0] and spread_max[0] == chaos["rms_spread"]
     nonperiodic, spread_max = r.f1_nonperiodic("from_rest")
     assert not nonperiodic[0] and spread_max[0] == 0.0
+    # two of those starts alone (each with the grid's cap): the entry of two windows, spread half their
+    # difference; one alone: one window, its spread not measured (0.0)
+    w, v = r.starts.w0[chaotic][:2], r.starts.v0[chaotic][:2]
+    rs = replace(rs, max_time=rs.start_max_time)  # the first start stands for rest here
+    pair = ride.condition_orbits(cases, rs, w, v, 0, np.array([0]), np.array([0])).orbits
+    a, b = own.rms_acceleration[chaotic][:2]
+    assert pair.orbit_periods.tolist() == [0] and pair.n_windows.tolist() == [2]
+    assert pair.rms_acceleration[0] == max(a, b) and pair.rms_spread[0] == pytest.approx(abs(a - b) / 2, rel=1e-12)
+    one = ride.condition_orbits(cases, rs, w[:1], v[:1], 0, np.array([0]), np.array([0])).orbits
+    assert (one.orbit_periods[0], one.n_windows[0], one.rms_spread[0]) == (0, 1, 0.0)
 
 
 def test_periodic_orbits_are_one_window_with_no_spread(first_1hz):
