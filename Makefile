@@ -16,7 +16,7 @@ PKG := $(shell find pipeline -name '*.py' 2>/dev/null)
 STAGE = $(ISU) $(1) --config $(CONFIG) --skip-current
 
 .DEFAULT_GOAL := help
-.PHONY: help install all sample simulate fit sensitivity optimize refine verify trajectories audit report test test-slow benchmark clean browser
+.PHONY: help install all sample simulate fit sensitivity optimize refine verify trajectories audit report replicates test test-slow benchmark clean browser
 
 ## help: list the targets
 help:
@@ -102,6 +102,11 @@ report: $(DATA)/report/report.html
 all: | $(STAMP)
 	$(ISU) run --config $(CONFIG)
 	@echo "study done: $(DATA)/report/report.html"
+
+## replicates: the study on each of replicates.seeds (run folders <run>-seed<k>; not part of all) -> replicates.csv, replicates.md
+replicates: | $(STAMP)
+	$(ISU) replicates --config $(CONFIG)
+	@echo "replicates done: $(DATA)/replicates.md"
 
 ## browser: install headless Chromium for the report's HTML test (Debian; skipped where apt is missing)
 browser:

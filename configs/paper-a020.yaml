@@ -128,6 +128,7 @@ refine:                   # adaptive infill between optimize and verify (pipelin
   n_jobs: 2               # parallel simulations (same results for any value)
   seed: 2025              # the perturbations searched for boundary and miss designs
   miss_designs: 2         # designs around a refuted proposal (error above tol_f1 / tol_f2) in the next round
+  optimism: 1.0           # front designs by the hypervolume gain of their lower confidence bound (prediction - optimism x std)
   refuted_radius: 0.08    # the optimizer avoids this zone around each refuted proposal (Euclidean, unit cube)
 
 verify:
@@ -150,3 +151,6 @@ audit:                    # NSGA-II on the full model, on demand: `make audit` (
 
 report:
   figure_dpi: 110
+
+replicates:               # `make replicates`: the study on these sample seeds, each in its own run folder (not in make all)
+  seeds: [1, 2, 3, 4, 5]

@@ -292,6 +292,15 @@ def cmd_run(args):
     return 0
 
 
+def cmd_replicates(args):
+    from .replicates import replicates
+
+    table = replicates(args.config, args.set or (), log=lambda s: print(s, file=sys.stderr, flush=True))
+    cfg = load_config(args.config, args.set or ())
+    print(f"{cfg.run.data_dir}/{cfg.run.name}/replicates.csv ({len(table)} seeds)")
+    return 0
+
+
 # -- parser ------------------------------------------------------------------
 
 VALUE_OPTIONS = ("--points", "--velocity", "--temperature", "--frequency", "--amplitude")
@@ -360,6 +369,11 @@ def build_parser():
     r.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE")
     r.add_argument("--force", action="store_true", help="rerun every stage")
     r.set_defaults(func=cmd_run)
+    q = sub.add_parser("replicates", help="the study on each of replicates.seeds (run folders <name>-seed<k>), "
+                                          "and the spread of its recommendation (not part of run)")
+    q.add_argument("--config", required=True)
+    q.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE")
+    q.set_defaults(func=cmd_replicates)
     return p
 
 

@@ -330,6 +330,7 @@ class RefineSection(_Section):
     n_jobs: int = Field(2, ge=1)  # parallel simulations (not in the lineage: same results)
     seed: int = 2025  # the perturbations that look for boundary and miss designs
     miss_designs: int = Field(2, ge=0)  # designs around a refuted proposal in the next round (of batch_size)
+    optimism: float = Field(1.0, ge=0)  # front designs by the hypervolume gain of prediction - optimism x std
     refuted_radius: float = Field(0.08, gt=0, le=1)  # zone around a refuted proposal the optimizer avoids [unit cube]
 
     @field_validator("uncertain_band")
@@ -400,6 +401,21 @@ class ReportSection(_Section):
     figure_dpi: int = Field(110, ge=50, le=600)
 
 
+class ReplicatesSection(_Section):
+    """The study over several sample seeds (``isu replicates``, :mod:`pipeline.replicates`; not in ``make all``)."""
+
+    seeds: list[int] = Field(default_factory=lambda: [1, 2, 3, 4, 5], min_length=1)  # sample.seed of each run
+    # the best hypervolume known for this study (same reference rule), to rate each seed's verified front by
+    reference_hypervolume: Optional[float] = Field(None, gt=0)
+
+    @field_validator("seeds")
+    @classmethod
+    def _distinct(cls, v):
+        if len(set(v)) != len(v):
+            raise ValueError(f"seeds {v}: each seed once")
+        return v
+
+
 class Config(_Section):
     run: RunSection = RunSection()
     model: ModelSection = ModelSection()
@@ -415,6 +431,7 @@ class Config(_Section):
     trajectories: TrajectoriesSection = TrajectoriesSection()
     audit: AuditSection = AuditSection()
     report: ReportSection = ReportSection()
+    replicates: ReplicatesSection = ReplicatesSection()
 
     def lineage_hash(self, stage: str) -> str:
         """Hash of the config keys and the code the outputs of ``stage`` depend on (:data:`LINEAGE`)."""

@@ -98,7 +98,7 @@ def stage_dependencies(stages=STAGES):
                 if producer.get(a) in stages and producer[a] != s} for s in stages}
 
 
-def run_all(cfg: Config, force=False, log=print, jobs=None):
+def run_all(cfg: Config, force=False, log=print, jobs=None, stages=STAGES):
     """Every stage but the on-demand ones (:data:`~pipeline.config.STAGES`), in one process.
 
     A stage starts once the stages that write its inputs are done; up to
@@ -107,12 +107,14 @@ def run_all(cfg: Config, force=False, log=print, jobs=None):
     numpy and in worker processes, and the run folder's locks keep the
     manifest whole). Stages whose outputs match the config are skipped
     unless ``force``. A failing stage lets the running ones finish, then raises.
+    ``stages``: the stages to run (default every one but the on-demand ones),
+    each after those of them it reads.
     """
     from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
     jobs = max(cfg.run.jobs if jobs is None else int(jobs), 1)
-    needs = stage_dependencies()
-    pending, done, running, failed = list(STAGES), set(), {}, None
+    needs = stage_dependencies(stages)
+    pending, done, running, failed = list(stages), set(), {}, None
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         while pending or running:
             ready = [s for s in pending if needs[s] <= done] if failed is None else []

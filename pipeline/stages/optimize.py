@@ -100,9 +100,14 @@ class SurrogateStudy:
         radii of the zones around them that the optimizer must avoid
         (:func:`pipeline.moo.infill.exclusion`, one constraint more); the
         refine stage passes them.
+    optimism : float
+        The objectives are the lower confidence bounds ``predict - optimism
+        x predict_std`` (0: the predictions; a metamodel without
+        ``predict_std`` counts as certain). The constraints stay on the
+        predictions.
     """
 
-    def __init__(self, models, ctx, exclude=None):
+    def __init__(self, models, ctx, exclude=None, optimism=0.0):
         missing = [r for r in OBJECTIVE_RESPONSES if r not in models]
         if missing:
             raise StageError(f"optimize needs metamodels for {', '.join(OBJECTIVE_RESPONSES)}; missing "
@@ -113,6 +118,7 @@ class SurrogateStudy:
         self.study = ctx.study
         self.params = ctx.params
         self.exclude = exclude if exclude is not None and len(exclude[0]) else None
+        self.optimism = float(optimism)
         self.n_constr = (3 if self.has_rms else 2) + (self.exclude is not None)
 
     def _predict(self, name, X):
@@ -138,6 +144,11 @@ class SurrogateStudy:
         """
         X = np.atleast_2d(np.asarray(X, dtype=float))
         out = {name: self._predict(name, X) for name in OBJECTIVE_RESPONSES}
+        if self.optimism:
+            for name in OBJECTIVE_RESPONSES:
+                std = getattr(self.models[name], "predict_std", None)
+                if std is not None:
+                    out[name] = out[name] - self.optimism * np.asarray(std(X), float).reshape(-1)
         rms = self._predict(RMS_RESPONSE, X) if self.has_rms else np.full(len(X), np.nan)
         L2 = crank_length_of(X, self.params)
         s = self.study
@@ -460,6 +471,23 @@ def optimize(models, section, ctx, start=None, n_gen=None, exclude=None):
         "nsga2": stats,
     }
     return pareto, optimum
+
+
+def optimistic_front(models, section, ctx, start, n_gen, exclude=None, optimism=1.0):
+    """NSGA-II on the metamodels' lower confidence bounds (:class:`SurrogateStudy` ``optimism``): where a
+    metamodel is unsure (a corner of the space the sample hardly saw) the bound promises more than the
+    prediction, so designs there compete for infill (SMS-EGO's criterion, Ponweiser et al. 2008).
+
+    Returns
+    -------
+    (ndarray (k, d), ndarray (k, n_obj))
+        The front's designs and their bounds, feasible on the predicted constraints.
+    """
+    study = SurrogateStudy(models, ctx, exclude=exclude, optimism=optimism)
+    X, F, G, _ = run_nsga2(study, section, np.asarray(ctx.lower, float), np.asarray(ctx.upper, float),
+                           start=start, n_gen=n_gen)
+    idx, feasible = extract_front(X, F, G)
+    return (X[idx], F[idx]) if feasible else (X[:0], F[:0])
 
 
 def front_rows(pareto, front_points):

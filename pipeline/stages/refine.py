@@ -81,7 +81,7 @@ from ..model.study import OBJECTIVES, RESPONSES, crank_length_of, evaluate_desig
 from ..moo import decision_set, hypervolume, reference_from, spread_indices, verified_front
 from ..moo.infill import farthest_picks, hypervolume_picks, is_new, zone_radius
 from .fit import Metamodels, refit
-from .optimize import front_rows, make_scalarization, optimize
+from .optimize import SurrogateStudy, front_rows, make_scalarization, optimistic_front, optimize
 from .simulate import simulate, study_frames
 
 #: Designs per worker call of the round's simulations (a round is small: one or two designs per call).
@@ -185,25 +185,29 @@ class _Batch:
         return np.array(self.X).reshape(-1, len(DESIGN_VARIABLES))
 
 
-def _front_picks(batch, pareto, verified_F, ref, want):
-    """The round's ``front`` designs: the largest predicted hypervolume gains, then a spread along the front."""
-    X_front = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
-    F = pareto[[f"{o}_pred" for o in OBJ]].to_numpy(float)
+def _front_picks(batch, candidates, verified_F, ref, want):
+    """The round's ``front`` designs: the largest hypervolume gains of the candidates' bounds, then a spread.
+
+    ``candidates``: (X, F) of the predicted front and of the optimistic one
+    (:func:`pipeline.stages.optimize.optimistic_front`), F their lower
+    confidence bounds.
+    """
+    X_front, F = candidates
     new = np.flatnonzero(is_new(_unit(X_front, batch.ctx), batch.taken())) if len(X_front) else np.array([], int)
     rows, gains = hypervolume_picks(F[new], verified_F, ref, want)
     for r, g in zip(rows, gains):
-        batch.add(X_front[new[r]], f"front: predicted hypervolume gain {g:.4g}")
+        batch.add(X_front[new[r]], f"front: hypervolume gain {g:.4g} of its lower confidence bound")
     rest = want - len(rows)
     for j in range(max(rest, 1), len(F) + 1 if rest > 0 else 0):  # widen the spread until enough points are new
         trial = _Batch(batch.taken(), batch.ctx)
         spread = [i for i in spread_indices(F, j) if trial.add(X_front[i], "")]
         if len(spread) >= rest:
             for i in [spread[r] for r in spread_indices(F[spread], rest)]:
-                batch.add(X_front[i], "front: spread along the predicted front")
+                batch.add(X_front[i], "front: spread along the front")
             break
 
 
-def plan_round(models, pareto, optimum, data, misses, m, section, ctx, round_no, ref):
+def plan_round(models, pareto, optimum, data, misses, m, section, ctx, round_no, ref, exclude=None):
     """The round's designs (the proposal first) and their reasons.
 
     Parameters
@@ -234,8 +238,22 @@ def plan_round(models, pareto, optimum, data, misses, m, section, ctx, round_no,
         for x, p in zip(B, np.asarray(clf.predict_proba_regime(B), float).reshape(-1) if len(B) else []):
             batch.add(x, f"boundary: predicted stop probability {p:.2f}")
     rows = verified_front(data, OBJ, DESIGN_VARIABLES)
-    _front_picks(batch, pareto, data[list(OBJ)].to_numpy(float)[rows], ref, m - len(batch.X))
+    if m - len(batch.X) > 0:
+        _front_picks(batch, _candidates(models, pareto, section, ctx, exclude), data[list(OBJ)].to_numpy(float)[rows],
+                     ref, m - len(batch.X))
     return batch.designs(), batch.reasons, proposal_is_new
+
+
+def _candidates(models, pareto, section, ctx, exclude):
+    """The front designs' candidates and their lower confidence bounds (``refine.optimism``): the predicted
+    front and the front of NSGA-II on the bounds, from the predicted one (``refine.n_gen`` generations)."""
+    X = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
+    if not section.optimism or not len(X):
+        return X, pareto[[f"{o}_pred" for o in OBJ]].to_numpy(float)
+    Xo, Fo = optimistic_front(models, ctx.config.optimize, ctx, X, section.n_gen, exclude, section.optimism)
+    study = SurrogateStudy(models, ctx, optimism=section.optimism)
+    p = study.evaluate(X)
+    return np.vstack([X, Xo]), np.vstack([np.column_stack([p[o] for o in OBJ]), Fo])
 
 
 # --------------------------------------------------------------------------- full model, metamodels
@@ -384,7 +402,8 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
     for k in range(1, section.max_rounds + 1):
         t0 = time.perf_counter()
         m = min(section.batch_size, section.max_designs - added)
-        X, why, proposal_is_new = plan_round(models, pareto, optimum, data, misses, m, section, ctx, k, ref)
+        X, why, proposal_is_new = plan_round(models, pareto, optimum, data, misses, m, section, ctx, k, ref,
+                                             exclude=_exclusion(_still_refuted(refuted, models, tol)))
         resp = full_model(X, why, next_id, k) if len(X) else data.iloc[:0].assign(round=np.int64(k), reason="")
         t_sim = time.perf_counter() - t0
         row = {"round": k, "designs_added": len(X),
