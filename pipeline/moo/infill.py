@@ -54,7 +54,7 @@ def farthest_picks(U, k, known_U, first=None):
     return picked
 
 
-def hypervolume_picks(F_candidates, F_verified, ref, k):
+def hypervolume_picks(F_candidates, F_verified, ref, k, min_gain=0.0, U=None, min_distance=0.0):
     """Up to ``k`` candidates that add the most predicted hypervolume to the verified front, greedily.
 
     Each pick assumes the ones before it verify as predicted (a "believer"
@@ -69,12 +69,17 @@ def hypervolume_picks(F_candidates, F_verified, ref, k):
         Full-model objectives of the verified front.
     ref : ndarray, shape (n_obj,)
     k : int
+    min_gain : float
+        A pick must add more than this (stops early otherwise).
+    U, min_distance : ndarray (m, d), float, optional
+        The candidates scaled to the unit cube: after each pick the candidates
+        within ``min_distance`` (max-norm) of it are dropped, so a batch does
+        not spend itself on near-copies of one design.
 
     Returns
     -------
     (list of int, list of float)
-        The picked rows and their predicted gains (each > 0); stops early when
-        no candidate adds any.
+        The picked rows and their predicted gains (each > ``min_gain``).
     """
     F_candidates = np.atleast_2d(np.asarray(F_candidates, float))
     base = np.atleast_2d(np.asarray(F_verified, float)).reshape(-1, F_candidates.shape[1])
@@ -84,10 +89,12 @@ def hypervolume_picks(F_candidates, F_verified, ref, k):
     while len(picked) < k and free:
         hv = np.array([hypervolume(np.vstack([base, F_candidates[[j]]]), ref) for j in free])
         best = int(np.argmax(hv))
-        if hv[best] - hv0 <= 0.0:
+        if hv[best] - hv0 <= max(min_gain, 0.0):
             break
         j = free.pop(best)
         picked.append(j)
+        if U is not None and min_distance > 0:
+            free = [i for i in free if np.abs(U[i] - U[j]).max() > min_distance]
         gains.append(float(hv[best] - hv0))
         base, hv0 = np.vstack([base, F_candidates[[j]]]), float(hv[best])
     return picked, gains

@@ -19,10 +19,15 @@ Dakota's surrogate-based optimization):
      regime classifier), up to ``boundary_designs`` designs near the front
      whose predicted probability of the stop regime lies in
      ``uncertain_band``;
-   - ``front``: the rest from the predicted front, each the one that adds
-     the most predicted hypervolume to the verified front together with the
-     picks before it (:func:`pipeline.moo.infill.hypervolume_picks`), then,
-     when no point adds any, points spread along the front.
+   - ``front``: the rest from the predicted front and from the front of
+     NSGA-II on the metamodels' lower confidence bounds (prediction -
+     ``optimism`` x std: where the metamodels are unsure, a corner the sample
+     hardly saw, the bound promises more; SMS-EGO's criterion), each the one
+     whose bound adds the most hypervolume to the verified front together
+     with the picks before it (:func:`pipeline.moo.infill.hypervolume_picks`),
+     at least :data:`FRONT_MIN_DISTANCE` from every design simulated or
+     planned; then, when none adds :data:`FRONT_MIN_GAIN` of it, points
+     spread along the predicted front.
 
    Designs already simulated are skipped;
 2. the full model on them, in parallel batches of the simulate stage, each
@@ -34,11 +39,15 @@ Dakota's surrogate-based optimization):
    the hypervolume of the verified front (the non-dominated feasible designs
    among every design simulated so far, full-model values, reference point
    by the audit section's rule, :func:`pipeline.moo.reference_from`). A
-   proposal outside the tolerances is refuted: a zone of radius
-   ``refuted_radius`` (Euclidean, designs scaled to the unit cube) around it
-   is excluded from every later optimisation (one constraint more), so the
-   metamodels cannot propose the same region again at the value it was
-   refuted at, and its neighbourhood gets ``miss`` designs next round;
+   design planned on a prediction (the proposal, a front design) whose
+   full-model value misses it by more than the tolerance is refuted: a zone
+   of radius ``refuted_radius`` (Euclidean, designs scaled to the unit cube;
+   doubled for every earlier refuted design within twice that, since misses
+   that gather mark a region) around it is excluded from the later
+   optimisations (one constraint more) for as long as the refitted
+   metamodels still mispredict the refuted design itself, so they cannot
+   propose the region again at the value it was refuted at; a refuted
+   proposal's neighbourhood gets ``miss`` designs next round;
 4. unless it stops: the metamodels refit on every design so far (with the
    fit's hyperparameters, ``hyperparameters: fixed``; after a refuted
    proposal ``hyperparameters_after_miss: warm``: the Kriging length scales
@@ -89,13 +98,17 @@ INFILL_CHUNK = 2
 #: Perturbations searched per design for boundary and miss designs, and their step [bound-widths].
 BOUNDARY_PERTURBATIONS = 32
 BOUNDARY_STEP = 0.05
+#: Front designs of a round lie at least this far (max-norm, bound-widths) from every design simulated or
+#: planned, and each adds more than this share of the verified front's hypervolume (its bound's gain).
+FRONT_MIN_DISTANCE = 0.01
+FRONT_MIN_GAIN = 1e-4
 #: Why a design was added (``infill.parquet`` ``reason``), in the order a round plans them.
 REASONS = ("proposal", "miss", "boundary", "front", "front_check")
 
 OBJ = tuple(o.name for o in OBJECTIVES)
 HISTORY_COLUMNS = ["round", "designs_added", *(f"added_{r}" for r in REASONS[:-1]), "designs_simulated",
                    *(c for o in OBJ for c in (f"{o}_pred", f"{o}_full", f"rel_error_{o}")), "within_tolerance",
-                   "refuted", "refuted_total", "hypervolume", "hv_rel_change", "status", "added", "simulate_time_s",
+                   "refuted", "refuted_front", "refuted_total", "hypervolume", "hv_rel_change", "status", "added", "simulate_time_s",
                    "refit_time_s", "optimize_time_s", "time_s"]
 
 
@@ -164,20 +177,23 @@ def miss_candidates(X_miss, k, known_U, section, ctx, round_no):
 
 
 class _Batch:
-    """Designs planned for a round with their reasons, distinct from each other and from those simulated."""
+    """Designs planned for a round with their reasons and predictions, distinct from each other and from those
+    simulated."""
 
     def __init__(self, known_U, ctx):
-        self.known, self.ctx, self.X, self.reasons = known_U, ctx, [], []
+        self.known, self.ctx, self.X, self.reasons, self.preds = known_U, ctx, [], [], []
 
     def taken(self):
         """Scaled designs simulated or planned."""
         return np.vstack([self.known, _unit(self.X, self.ctx)]) if self.X else self.known
 
-    def add(self, x, reason):
-        """Plan design ``x`` unless it is simulated or planned already; True when added."""
-        if is_new(_unit(x, self.ctx), self.taken())[0]:
+    def add(self, x, reason, pred=None, tol=None):
+        """Plan design ``x`` unless a design simulated or planned lies within ``tol`` (max-norm, bound-widths;
+        default: the same design); ``pred``: the metamodels' objectives at it. True when added."""
+        if is_new(_unit(x, self.ctx), self.taken(), *(() if tol is None else (tol,)))[0]:
             self.X.append(np.asarray(x, float))
             self.reasons.append(reason)
+            self.preds.append(pred)
             return True
         return False
 
@@ -188,22 +204,27 @@ class _Batch:
 def _front_picks(batch, candidates, verified_F, ref, want):
     """The round's ``front`` designs: the largest hypervolume gains of the candidates' bounds, then a spread.
 
-    ``candidates``: (X, F) of the predicted front and of the optimistic one
-    (:func:`pipeline.stages.optimize.optimistic_front`), F their lower
-    confidence bounds.
+    ``candidates``: (X, bounds, predictions, n_predicted) of the predicted
+    front (its first ``n_predicted`` rows) and of the optimistic one
+    (:func:`pipeline.stages.optimize.optimistic_front`), with their lower
+    confidence bounds and predictions. Candidates within
+    :data:`FRONT_MIN_DISTANCE` of a design simulated or planned are left out.
     """
-    X_front, F = candidates
-    new = np.flatnonzero(is_new(_unit(X_front, batch.ctx), batch.taken())) if len(X_front) else np.array([], int)
-    rows, gains = hypervolume_picks(F[new], verified_F, ref, want)
+    X, F, P, n_pred = candidates
+    U = _unit(X, batch.ctx) if len(X) else np.empty((0, len(DESIGN_VARIABLES)))
+    new = np.flatnonzero(is_new(U, batch.taken(), FRONT_MIN_DISTANCE)) if len(X) else np.array([], int)
+    min_gain = FRONT_MIN_GAIN * hypervolume(verified_F, ref)
+    rows, gains = hypervolume_picks(F[new], verified_F, ref, want, min_gain, U[new], FRONT_MIN_DISTANCE)
     for r, g in zip(rows, gains):
-        batch.add(X_front[new[r]], f"front: hypervolume gain {g:.4g} of its lower confidence bound")
+        batch.add(X[new[r]], f"front: hypervolume gain {g:.4g} of its lower confidence bound", P[new[r]])
     rest = want - len(rows)
-    for j in range(max(rest, 1), len(F) + 1 if rest > 0 else 0):  # widen the spread until enough points are new
+    Fp = P[:n_pred]
+    for j in range(max(rest, 1), n_pred + 1 if rest > 0 else 0):  # widen the spread until enough points are new
         trial = _Batch(batch.taken(), batch.ctx)
-        spread = [i for i in spread_indices(F, j) if trial.add(X_front[i], "")]
-        if len(spread) >= rest:
-            for i in [spread[r] for r in spread_indices(F[spread], rest)]:
-                batch.add(X_front[i], "front: spread along the front")
+        spread = [i for i in spread_indices(Fp, j) if trial.add(X[i], "", tol=FRONT_MIN_DISTANCE)]
+        if len(spread) >= rest or j == n_pred:
+            for i in [spread[r] for r in spread_indices(Fp[spread], rest)] if spread else []:
+                batch.add(X[i], "front: spread along the predicted front", P[i])
             break
 
 
@@ -225,7 +246,8 @@ def plan_round(models, pareto, optimum, data, misses, m, section, ctx, round_no,
         and the round has no fresh prediction to judge).
     """
     batch = _Batch(_unit(data[list(DESIGN_VARIABLES)].to_numpy(float), ctx), ctx)
-    proposal_is_new = batch.add([float(optimum["design"][v]) for v in DESIGN_VARIABLES], "proposal")
+    proposal_is_new = batch.add([float(optimum["design"][v]) for v in DESIGN_VARIABLES], "proposal",
+                                np.array([optimum.get(f"{o}_pred") for o in OBJ], float))
     for miss in misses:
         for x in miss_candidates(miss["design"], min(section.miss_designs, m - len(batch.X)), batch.taken(),
                                  section, ctx, round_no):
@@ -241,19 +263,23 @@ def plan_round(models, pareto, optimum, data, misses, m, section, ctx, round_no,
     if m - len(batch.X) > 0:
         _front_picks(batch, _candidates(models, pareto, section, ctx, exclude), data[list(OBJ)].to_numpy(float)[rows],
                      ref, m - len(batch.X))
-    return batch.designs(), batch.reasons, proposal_is_new
+    return batch.designs(), batch.reasons, batch.preds, proposal_is_new
 
 
 def _candidates(models, pareto, section, ctx, exclude):
-    """The front designs' candidates and their lower confidence bounds (``refine.optimism``): the predicted
-    front and the front of NSGA-II on the bounds, from the predicted one (``refine.n_gen`` generations)."""
+    """The front designs' candidates: (X, lower confidence bounds, predictions, rows of the predicted front).
+
+    The predicted front and the front of NSGA-II on the bounds
+    (``refine.optimism``; from the predicted one, ``refine.n_gen`` generations).
+    """
     X = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
+    P = pareto[[f"{o}_pred" for o in OBJ]].to_numpy(float)
     if not section.optimism or not len(X):
-        return X, pareto[[f"{o}_pred" for o in OBJ]].to_numpy(float)
-    Xo, Fo = optimistic_front(models, ctx.config.optimize, ctx, X, section.n_gen, exclude, section.optimism)
-    study = SurrogateStudy(models, ctx, optimism=section.optimism)
-    p = study.evaluate(X)
-    return np.vstack([X, Xo]), np.vstack([np.column_stack([p[o] for o in OBJ]), Fo])
+        return X, P, P, len(X)
+    Xo, _ = optimistic_front(models, ctx.config.optimize, ctx, X, section.n_gen, exclude, section.optimism)
+    Xa = np.vstack([X, Xo])
+    bound, mean = (SurrogateStudy(models, ctx, optimism=k).evaluate(Xa) for k in (section.optimism, 0.0))
+    return Xa, np.column_stack([bound[o] for o in OBJ]), np.column_stack([mean[o] for o in OBJ]), len(X)
 
 
 # --------------------------------------------------------------------------- full model, metamodels
@@ -344,6 +370,23 @@ def _added(reasons, first_id):
     return "; ".join(parts)
 
 
+def _refuted(X, preds, resp, refuted, round_no, ctx, section, tol):
+    """The round's designs planned on a prediction (the proposal, the front designs) that the full model
+    refuted: an error above the tolerance in some objective. Each gets a zone (:func:`zone_radius`)."""
+    out = []
+    for i, pred in enumerate(preds):
+        if pred is None or resp["status"].iloc[i] != "ok":
+            continue
+        full = resp[list(OBJ)].iloc[i].to_numpy(float)
+        if np.all(np.abs(np.asarray(pred, float) - full) <= np.array([tol[o] for o in OBJ]) * np.abs(full)):
+            continue
+        u = _unit(X[i], ctx)[0]
+        out.append({"design": X[i], "U": u, "sample_id": int(resp["sample_id"].iloc[i]), "round": round_no,
+                    "reason": resp["reason"].iloc[i].split(":")[0], "full": dict(zip(OBJ, map(float, full))),
+                    "radius": zone_radius(u, [r["U"] for r in refuted + out], section.refuted_radius)})
+    return out
+
+
 def _still_refuted(refuted, models, tol):
     """The refuted designs the refitted metamodels still mispredict (beyond a tolerance) at the refuted
     design itself: their zones stay closed; where the metamodels have learned the value, the zone opens."""
@@ -402,8 +445,8 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
     for k in range(1, section.max_rounds + 1):
         t0 = time.perf_counter()
         m = min(section.batch_size, section.max_designs - added)
-        X, why, proposal_is_new = plan_round(models, pareto, optimum, data, misses, m, section, ctx, k, ref,
-                                             exclude=_exclusion(_still_refuted(refuted, models, tol)))
+        X, why, preds, proposal_is_new = plan_round(models, pareto, optimum, data, misses, m, section, ctx, k,
+                                                    ref, exclude=_exclusion(_still_refuted(refuted, models, tol)))
         resp = full_model(X, why, next_id, k) if len(X) else data.iloc[:0].assign(round=np.int64(k), reason="")
         t_sim = time.perf_counter() - t0
         row = {"round": k, "designs_added": len(X),
@@ -415,14 +458,11 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
         data = pd.concat([data, resp.drop(columns=["round", "reason"])], ignore_index=True)
         hv = _front_hv(data, ref)
         row.update(designs_simulated=len(data), **_verdict(optimum, resp, proposal_is_new, hv, hv_prev, tol))
-        misses = []
-        if row["refuted"]:
-            u = _unit(X[0], ctx)[0]
-            misses = [{"design": X[0], "U": u, "sample_id": int(resp["sample_id"].iloc[0]), "round": k,
-                       "full": {o: float(resp[o].iloc[0]) for o in OBJ},
-                       "radius": zone_radius(u, [r["U"] for r in refuted], section.refuted_radius)}]
-            refuted += misses
-        row["refuted_total"] = len(refuted)  # zones closed to the next optimisation: those still mispredicted
+        new_refuted = _refuted(X, preds, resp, refuted, k, ctx, section, tol)
+        misses = [r for r in new_refuted if r["reason"] == "proposal"]  # their neighbourhoods: next round's
+        refuted += new_refuted
+        row["refuted_front"] = sum(r["reason"] != "proposal" for r in new_refuted)
+        row["refuted_total"] = len(refuted)
         hv_prev = hv
         t_fit = t_opt = 0.0
         status, reason = _stopping(row, added, section, tol)
@@ -450,7 +490,8 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
     history = pd.DataFrame(history, columns=HISTORY_COLUMNS)
     summary = {"status": status, "reason": reason, "rounds": len(history), "designs_added": int(added),
                "front_check_designs": int(len(check)), "refuted": [
-                   {"sample_id": r["sample_id"], "round": r["round"], "zone_radius": r["radius"]} for r in refuted],
+                   {"sample_id": r["sample_id"], "round": r["round"], "reason": r["reason"],
+                    "zone_radius": r["radius"]} for r in refuted],
                "hypervolume_initial": hv0,
                "hypervolume_final": _front_hv(data, ref), "reference_point": dict(zip(OBJ, map(float, ref))),
                "reference_rule": rule}
