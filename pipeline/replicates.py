@@ -4,7 +4,8 @@ A recommendation that holds for one sample seed only is luck. ``isu
 replicates --config FILE`` (``make replicates``; not in ``make all``) runs the
 study's stages up to verify (:data:`STAGES`) with ``sample.seed`` set to each
 of ``replicates.seeds``, in run folders ``<run.name>-seed<k>`` beside the
-config's own (each resumable and skipped when up to date, like ``isu run``),
+config's own (the config's own seed in its own folder; each resumable and
+skipped when up to date, like ``isu run``),
 and writes, in the config's run folder, ``replicates.csv`` (one row per seed:
 refine's status, the recommendation and its full-model f1 / f2 as the verify
 stage reran it, the metamodels' last proposal and its errors, the designs run
@@ -33,8 +34,11 @@ SPREAD_COLUMNS = (*OBJ, "hypervolume")
 
 
 def seed_config(path, overrides, seed):
-    """The config of the replicate with sample seed ``seed``: run folder ``<run.name>-seed<seed>``."""
+    """The config of the replicate with sample seed ``seed``: run folder ``<run.name>-seed<seed>``, or the
+    config's own run folder when ``seed`` is its own ``sample.seed`` (``make all``'s run is that replicate)."""
     base = load_config(path, overrides)
+    if int(seed) == base.sample.seed:
+        return base
     return load_config(path, [*overrides, f"sample.seed={int(seed)}", f"run.name={base.run.name}-seed{int(seed)}"])
 
 

@@ -1,0 +1,56 @@
+"""isu replicates on the smoke study: its table holds each seed's recommendation, verified values and
+hypervolume as the run's artifacts give them (recomputed here by hand), a rerun is resumable, and bad
+seed lists are refused in one line."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline.config import ConfigError, parse_config
+from pipeline.replicates import replicates
+
+SMOKE_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "smoke.yaml"
+
+
+def _hand_hypervolume(F, ref):
+    F = F[np.all(F < ref, axis=1)]
+    F = F[np.lexsort((F[:, 1], F[:, 0]))]
+    hv, best = 0.0, ref[1]
+    for f1, f2 in F:
+        if f2 < best:
+            hv += (ref[0] - f1) * (best - f2)
+            best = f2
+    return hv
+
+
+def test_replicates_table_from_the_run_folders(smoke_run):
+    cfg, folder = smoke_run
+    sets = [f"run.data_dir={cfg.run.data_dir}", f"replicates.seeds=[{cfg.sample.seed}]"]
+    table = replicates(SMOKE_CONFIG, sets, log=lambda s: None)
+    assert list(table["seed"]) == [cfg.sample.seed] and table["run"].iloc[0] == folder.path.name  # the run itself
+    row = table.iloc[0]
+    ver = pd.read_csv(folder.path / "verification.csv")
+    opt = json.loads((folder.path / "optimum.json").read_text())
+    rec = ver[ver["role"] == "optimum"].iloc[0]
+    assert (row["f1"], row["f2"]) == (rec["f1"], rec["f2"]) and row["refine_status"] == opt["refine"]["status"]
+    assert row["f1_stated"] == pytest.approx(row["f1"], rel=1e-12)  # what optimum.json states is what verify reran
+    # the verified front of every design the run simulated, by hand
+    parts = [pd.read_parquet(folder.path / "responses.parquet"), pd.read_parquet(folder.path / "infill.parquet"),
+             ver[ver["role"].isin(["optimum", "proposal", "pareto"])]]
+    every = pd.concat([p[["f1", "f2", "feasible"]] for p in parts], ignore_index=True)
+    every = every[every["feasible"].astype(bool)]
+    ref = np.array([opt["refine"]["reference_point"][o] for o in ("f1", "f2")])
+    assert row["hypervolume"] == pytest.approx(_hand_hypervolume(every[["f1", "f2"]].to_numpy(float), ref), rel=1e-9)
+    md = (folder.path / "replicates.md").read_text()
+    assert "Spread over the seeds" in md and f"| {cfg.sample.seed} |" in md
+    again = replicates(SMOKE_CONFIG, sets, log=lambda s: None)  # resumable: every stage up to date
+    pd.testing.assert_frame_equal(again, table)
+
+
+@pytest.mark.parametrize("seeds, words", [([], ["replicates.seeds"]), ([1, 1], ["each seed once"])])
+def test_bad_seed_lists_are_refused(seeds, words):
+    with pytest.raises(ConfigError) as e:
+        parse_config({"replicates": {"seeds": seeds}})
+    assert "\n" not in str(e.value) and all(w in str(e.value) for w in words)
