@@ -330,6 +330,9 @@ class RefineSection(_Section):
     n_jobs: int = Field(2, ge=1)  # parallel simulations (not in the lineage: same results)
     seed: int = 2025  # the perturbations that look for boundary and miss designs
     miss_designs: int = Field(2, ge=0)  # designs around a refuted proposal in the next round (of batch_size)
+    final_designs: int = Field(30, ge=0)  # after the rounds, within max_designs: by hypervolume gain, then the boundary
+    # the rounds' proposals keep a predicted stop probability <= this (a margin from the regime boundary); null: none
+    proposal_stop_probability: Optional[float] = Field(0.2, ge=0, le=1)
     optimism: float = Field(1.0, ge=0)  # front designs by the hypervolume gain of prediction - optimism x std
     refuted_radius: float = Field(0.08, gt=0, le=1)  # zone around a refuted proposal the optimizer avoids [unit cube]
 

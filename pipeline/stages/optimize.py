@@ -100,6 +100,11 @@ class SurrogateStudy:
         radii of the zones around them that the optimizer must avoid
         (:func:`pipeline.moo.infill.exclusion`, one constraint more); the
         refine stage passes them.
+    max_stop_probability : float, optional
+        A design must have a predicted stop-regime probability at most this
+        (the first metamodel with ``predict_proba_regime``; one constraint
+        more): a margin from the regime boundary, which the refine stage
+        keeps for its proposals.
     optimism : float
         The objectives are the lower confidence bounds ``predict - optimism
         x predict_std`` (0: the predictions; a metamodel without
@@ -107,7 +112,7 @@ class SurrogateStudy:
         predictions.
     """
 
-    def __init__(self, models, ctx, exclude=None, optimism=0.0):
+    def __init__(self, models, ctx, exclude=None, optimism=0.0, max_stop_probability=None):
         missing = [r for r in OBJECTIVE_RESPONSES if r not in models]
         if missing:
             raise StageError(f"optimize needs metamodels for {', '.join(OBJECTIVE_RESPONSES)}; missing "
@@ -119,7 +124,12 @@ class SurrogateStudy:
         self.params = ctx.params
         self.exclude = exclude if exclude is not None and len(exclude[0]) else None
         self.optimism = float(optimism)
-        self.n_constr = (3 if self.has_rms else 2) + (self.exclude is not None)
+        self.classifier = None
+        if max_stop_probability is not None:
+            self.classifier = next((m for m in models.values() if callable(getattr(m, "predict_proba_regime", None))),
+                                   None)
+        self.max_stop_probability = max_stop_probability
+        self.n_constr = (3 if self.has_rms else 2) + (self.exclude is not None) + (self.classifier is not None)
 
     def _predict(self, name, X):
         y = np.asarray(self.models[name].predict(X), dtype=float).reshape(-1)
@@ -159,6 +169,9 @@ class SurrogateStudy:
         if self.exclude is not None:
             U = (X - np.asarray(self.ctx.lower, float)) / (np.asarray(self.ctx.upper, float) - self.ctx.lower)
             cols.append(exclusion(U, *self.exclude))
+        if self.classifier is not None:
+            p = np.asarray(self.classifier.predict_proba_regime(X), float).reshape(-1)
+            cols.append(p - self.max_stop_probability)
         G = np.column_stack(cols)
         bad = ~np.all([np.isfinite(out[name]) for name in OBJECTIVE_RESPONSES], axis=0)
         G = np.where(np.isfinite(G), G, NONFINITE_VIOLATION)
@@ -391,7 +404,7 @@ def _num(v):
     return jsonable(float(v))
 
 
-def optimize(models, section, ctx, start=None, n_gen=None, exclude=None):
+def optimize(models, section, ctx, start=None, n_gen=None, exclude=None, max_stop_probability=None):
     """NSGA-II on the metamodels, a compromise point and its local polish.
 
     Parameters
@@ -408,8 +421,9 @@ def optimize(models, section, ctx, start=None, n_gen=None, exclude=None):
     start, n_gen : optional
         NSGA-II's first designs and generations (:func:`run_nsga2`; the
         refine stage's reoptimisations start from the last front).
-    exclude : optional
-        Refuted designs and the radius of their zones (:class:`SurrogateStudy`).
+    exclude, max_stop_probability : optional
+        Refuted designs and the radii of their zones, a margin from the regime
+        boundary (:class:`SurrogateStudy`).
 
     Returns
     -------
@@ -425,7 +439,7 @@ def optimize(models, section, ctx, start=None, n_gen=None, exclude=None):
     """
     lower = np.asarray(ctx.lower, float)
     upper = np.asarray(ctx.upper, float)
-    study = SurrogateStudy(models, ctx, exclude=exclude)
+    study = SurrogateStudy(models, ctx, exclude=exclude, max_stop_probability=max_stop_probability)
     X, F, G, stats = run_nsga2(study, section, lower, upper, start=start, n_gen=n_gen)
     idx, feasible_found = extract_front(X, F, G)
     Xf = X[idx]
@@ -467,6 +481,8 @@ def optimize(models, section, ctx, start=None, n_gen=None, exclude=None):
             **({"refuted": f"outside {len(study.exclude[0])} zone(s) of radius "
                            f"{', '.join(f'{r:.3g}' for r in study.exclude[1])} (unit cube) around designs the full "
                            "model refuted"} if study.exclude is not None else {}),
+            **({"regime": f"predicted stop probability <= {study.max_stop_probability:g}"}
+               if study.classifier is not None else {}),
         },
         "nsga2": stats,
     }

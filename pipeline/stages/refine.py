@@ -98,15 +98,19 @@ INFILL_CHUNK = 2
 #: Perturbations searched per design for boundary and miss designs, and their step [bound-widths].
 BOUNDARY_PERTURBATIONS = 32
 BOUNDARY_STEP = 0.05
+#: Perturbations of each verified-front design among the front candidates, and their step [bound-widths]:
+#: the metamodels are most accurate next to designs they were trained on, so these gains can be trusted.
+LOCAL_PERTURBATIONS = 16
+LOCAL_STEP = 0.02
 #: Front designs of a round lie at least this far (max-norm, bound-widths) from every design simulated or
 #: planned, and each adds more than this share of the verified front's hypervolume (its bound's gain).
 FRONT_MIN_DISTANCE = 0.01
 FRONT_MIN_GAIN = 1e-4
 #: Why a design was added (``infill.parquet`` ``reason``), in the order a round plans them.
-REASONS = ("proposal", "miss", "boundary", "front", "front_check")
+REASONS = ("proposal", "miss", "boundary", "front", "front_check", "final")
 
 OBJ = tuple(o.name for o in OBJECTIVES)
-HISTORY_COLUMNS = ["round", "designs_added", *(f"added_{r}" for r in REASONS[:-1]), "designs_simulated",
+HISTORY_COLUMNS = ["round", "designs_added", *(f"added_{r}" for r in REASONS[:4]), "designs_simulated",
                    *(c for o in OBJ for c in (f"{o}_pred", f"{o}_full", f"rel_error_{o}")), "within_tolerance",
                    "refuted", "refuted_front", "refuted_total", "hypervolume", "hv_rel_change", "status", "added", "simulate_time_s",
                    "refit_time_s", "optimize_time_s", "time_s"]
@@ -126,12 +130,12 @@ def _unit(X, ctx):
     return (np.atleast_2d(np.asarray(X, float)) - ctx.lower) / (ctx.upper - ctx.lower)
 
 
-def _perturbations(X_centres, ctx, section, rng):
-    """:data:`BOUNDARY_PERTURBATIONS` normal steps of :data:`BOUNDARY_STEP` bound-widths around each centre in
-    the continuous variables (the integer ones kept), clipped to the bounds, with L2 within its limits."""
+def _perturbations(X_centres, ctx, section, rng, n=BOUNDARY_PERTURBATIONS, step=BOUNDARY_STEP):
+    """``n`` normal steps of ``step`` bound-widths around each centre in the continuous variables (the integer
+    ones kept), clipped to the bounds, with L2 within its limits."""
     cont = np.array([v not in INTEGER_VARIABLES for v in DESIGN_VARIABLES])
-    U0 = np.repeat(_unit(X_centres, ctx), BOUNDARY_PERTURBATIONS, axis=0)
-    U = np.clip(U0 + cont * rng.normal(0.0, BOUNDARY_STEP, U0.shape), 0.0, 1.0)
+    U0 = np.repeat(_unit(X_centres, ctx), n, axis=0)
+    U = np.clip(U0 + cont * rng.normal(0.0, step, U0.shape), 0.0, 1.0)
     X = ctx.lower + U * (ctx.upper - ctx.lower)
     L2 = crank_length_of(X, ctx.params)
     with np.errstate(invalid="ignore"):
@@ -201,7 +205,7 @@ class _Batch:
         return np.array(self.X).reshape(-1, len(DESIGN_VARIABLES))
 
 
-def _front_picks(batch, candidates, verified_F, ref, want):
+def _front_picks(batch, candidates, verified_F, ref, want, label="front", spread=True):
     """The round's ``front`` designs: the largest hypervolume gains of the candidates' bounds, then a spread.
 
     ``candidates``: (X, bounds, predictions, n_predicted) of the predicted
@@ -216,15 +220,15 @@ def _front_picks(batch, candidates, verified_F, ref, want):
     min_gain = FRONT_MIN_GAIN * hypervolume(verified_F, ref)
     rows, gains = hypervolume_picks(F[new], verified_F, ref, want, min_gain, U[new], FRONT_MIN_DISTANCE)
     for r, g in zip(rows, gains):
-        batch.add(X[new[r]], f"front: hypervolume gain {g:.4g} of its lower confidence bound", P[new[r]])
-    rest = want - len(rows)
+        batch.add(X[new[r]], f"{label}: hypervolume gain {g:.4g} by the metamodels' bound", P[new[r]])
+    rest = want - len(rows) if spread else 0
     Fp = P[:n_pred]
     for j in range(max(rest, 1), n_pred + 1 if rest > 0 else 0):  # widen the spread until enough points are new
         trial = _Batch(batch.taken(), batch.ctx)
         spread = [i for i in spread_indices(Fp, j) if trial.add(X[i], "", tol=FRONT_MIN_DISTANCE)]
         if len(spread) >= rest or j == n_pred:
             for i in [spread[r] for r in spread_indices(Fp[spread], rest)] if spread else []:
-                batch.add(X[i], "front: spread along the predicted front", P[i])
+                batch.add(X[i], f"{label}: spread along the predicted front", P[i])
             break
 
 
@@ -261,24 +265,34 @@ def plan_round(models, pareto, optimum, data, misses, m, section, ctx, round_no,
             batch.add(x, f"boundary: predicted stop probability {p:.2f}")
     rows = verified_front(data, OBJ, DESIGN_VARIABLES)
     if m - len(batch.X) > 0:
-        _front_picks(batch, _candidates(models, pareto, section, ctx, exclude), data[list(OBJ)].to_numpy(float)[rows],
-                     ref, m - len(batch.X))
+        cand = _candidates(models, pareto, data[list(DESIGN_VARIABLES)].to_numpy(float)[rows], section, ctx, exclude,
+                           (round_no, 2))
+        _front_picks(batch, cand, data[list(OBJ)].to_numpy(float)[rows], ref, m - len(batch.X))
     return batch.designs(), batch.reasons, batch.preds, proposal_is_new
 
 
-def _candidates(models, pareto, section, ctx, exclude):
+def _candidates(models, pareto, verified_X, section, ctx, exclude, seed):
     """The front designs' candidates: (X, lower confidence bounds, predictions, rows of the predicted front).
 
-    The predicted front and the front of NSGA-II on the bounds
-    (``refine.optimism``; from the predicted one, ``refine.n_gen`` generations).
+    The predicted front, the front of NSGA-II on the bounds (``refine.optimism``
+    > 0; from the predicted one, ``refine.n_gen`` generations) and
+    :data:`LOCAL_PERTURBATIONS` perturbations of each verified-front design
+    (``verified_X``) that the metamodels predict feasible.
     """
     X = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
-    P = pareto[[f"{o}_pred" for o in OBJ]].to_numpy(float)
-    if not section.optimism or not len(X):
-        return X, P, P, len(X)
-    Xo, _ = optimistic_front(models, ctx.config.optimize, ctx, X, section.n_gen, exclude, section.optimism)
-    Xa = np.vstack([X, Xo])
-    bound, mean = (SurrogateStudy(models, ctx, optimism=k).evaluate(Xa) for k in (section.optimism, 0.0))
+    parts = [X]
+    if section.optimism and len(X):
+        parts.append(optimistic_front(models, ctx.config.optimize, ctx, X, section.n_gen, exclude,
+                                      section.optimism)[0])
+    if len(verified_X):
+        _, local = _perturbations(verified_X, ctx, section, np.random.default_rng([section.seed, *seed]),
+                                  LOCAL_PERTURBATIONS, LOCAL_STEP)
+        ok = np.all(SurrogateStudy(models, ctx, exclude=exclude).evaluate(local)["G"] <= 0.0, axis=1) \
+            if len(local) else np.zeros(0, bool)
+        parts.append(local[ok])
+    Xa = np.vstack(parts)
+    mean = SurrogateStudy(models, ctx).evaluate(Xa)
+    bound = SurrogateStudy(models, ctx, optimism=section.optimism).evaluate(Xa) if section.optimism else mean
     return Xa, np.column_stack([bound[o] for o in OBJ]), np.column_stack([mean[o] for o in OBJ]), len(X)
 
 
@@ -450,7 +464,7 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
         resp = full_model(X, why, next_id, k) if len(X) else data.iloc[:0].assign(round=np.int64(k), reason="")
         t_sim = time.perf_counter() - t0
         row = {"round": k, "designs_added": len(X),
-               **{f"added_{r}": sum(w.split(":")[0] == r for w in why) for r in REASONS[:-1]},
+               **{f"added_{r}": sum(w.split(":")[0] == r for w in why) for r in REASONS[:4]},
                "added": _added(why, next_id)}
         next_id += len(X)
         added += len(X)
@@ -475,7 +489,8 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
             t_fit = time.perf_counter() - t1
             zones = _still_refuted(refuted, models, tol)
             pareto, optimum = optimize(models, ctx.config.optimize, ctx, start=pareto[list(DESIGN_VARIABLES)]
-                                       .to_numpy(float), n_gen=section.n_gen, exclude=_exclusion(zones))
+                                       .to_numpy(float), n_gen=section.n_gen, exclude=_exclusion(zones),
+                                       max_stop_probability=section.proposal_stop_probability)
             t_opt = time.perf_counter() - t1 - t_fit
         row.update(status=status or "continue", simulate_time_s=round(t_sim, 3),
                    refit_time_s=round(t_fit, 3), optimize_time_s=round(t_opt, 3),
@@ -483,13 +498,15 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
         history.append(row)
         if status is not None:
             break
-    check = front_check(pareto, data, next_id, len(history) + 1, ctx, full_model)
+    check = front_check(models, pareto, data, next_id, len(history) + 1, section, ctx, full_model, ref,
+                        section.max_designs - added)
     infill.append(check)
     data = pd.concat([data, check.drop(columns=["round", "reason"])], ignore_index=True)
     infill = pd.concat(infill, ignore_index=True)
     history = pd.DataFrame(history, columns=HISTORY_COLUMNS)
     summary = {"status": status, "reason": reason, "rounds": len(history), "designs_added": int(added),
-               "front_check_designs": int(len(check)), "refuted": [
+               "front_check_designs": int((check["reason"] == "front_check").sum()),
+               "final_designs": int(check["reason"].str.startswith("final").sum()), "refuted": [
                    {"sample_id": r["sample_id"], "round": r["round"], "reason": r["reason"],
                     "zone_radius": r["radius"]} for r in refuted],
                "hypervolume_initial": hv0,
@@ -499,19 +516,35 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
     return infill, history, models, pareto, record
 
 
-def front_check(pareto, data, first_id, round_no, ctx, full_model):
-    """The final front's ``verify.front_points`` points spread along it that are not simulated yet, simulated
-    (``round`` = ``round_no``, ``reason`` ``front_check``): the designs the verify stage checks."""
+def front_check(models, pareto, data, first_id, round_no, section, ctx, full_model, ref, budget):
+    """The final front's ``verify.front_points`` points spread along it (the designs the verify stage checks;
+    ``reason`` ``front_check``) and up to ``refine.final_designs`` (within ``budget``) front designs by the
+    hypervolume gain of the final metamodels' bound, then, where they see no gain left, designs on the
+    predicted regime boundary next to the verified front (``final``); those not simulated yet, simulated
+    with ``round`` = ``round_no``."""
     vsec = ctx.config.verify
-    X = np.empty((0, len(DESIGN_VARIABLES)))
+    batch = _Batch(_unit(data[list(DESIGN_VARIABLES)].to_numpy(float), ctx), ctx)
     if vsec.verify_front and len(pareto):
-        batch = _Batch(_unit(data[list(DESIGN_VARIABLES)].to_numpy(float), ctx), ctx)
         for x in pareto[list(DESIGN_VARIABLES)].to_numpy(float)[front_rows(pareto, vsec.front_points)]:
             batch.add(x, "front_check")
-        X = batch.designs()
+    k = min(section.final_designs, max(budget, 0))
+    if k > 0 and len(pareto):
+        rows = verified_front(data, OBJ, DESIGN_VARIABLES)
+        cand = _candidates(models, pareto, data[list(DESIGN_VARIABLES)].to_numpy(float)[rows], section, ctx, None,
+                           (round_no, 3))
+        n0 = len(batch.X)
+        _front_picks(batch, cand, data[list(OBJ)].to_numpy(float)[rows], ref, k, label="final", spread=False)
+        clf = regime_classifier(models)
+        left = k - (len(batch.X) - n0)
+        if clf is not None and left > 0:  # where the metamodels see no gain left: the regime boundary of the front
+            B = boundary_candidates(clf, data[list(DESIGN_VARIABLES)].to_numpy(float)[rows], left, batch.taken(),
+                                    section, ctx, round_no)
+            for x, p in zip(B, np.asarray(clf.predict_proba_regime(B), float).reshape(-1) if len(B) else []):
+                batch.add(x, f"final: boundary of the verified front, predicted stop probability {p:.2f}")
+    X = batch.designs()
     if not len(X):
         return data.iloc[:0].assign(round=np.int64(round_no), reason="")
-    return full_model(X, ["front_check"] * len(X), first_id, round_no)
+    return full_model(X, batch.reasons, first_id, round_no)
 
 
 # --------------------------------------------------------------------------- the recommendation

@@ -39,8 +39,8 @@ def _without_times(opt):
 
 
 def _rounds(infill):
-    """The infill of the rounds (without the front check)."""
-    return infill[infill["reason"] != "front_check"]
+    """The infill of the rounds (without the front check and the final designs)."""
+    return infill[~infill["reason"].str.split(":").str[0].isin(["front_check", "final"])]
 
 
 def test_refine_stops_and_says_why(smoke_run):
@@ -60,7 +60,7 @@ def test_refine_stops_and_says_why(smoke_run):
         assert len(infill) <= sec.max_designs
 
 
-def test_history_agrees_with_the_infill_and_its_errors_are_pre_simulation(smoke_run):
+def test_history_agrees_with_the_infill_and_its_errors_are_pre_simulation(smoke_run, hand_hypervolume):
     cfg, folder = smoke_run
     infill_all, hist, pareto, opt = _read(folder.path)
     infill = _rounds(infill_all)
@@ -102,14 +102,7 @@ def test_history_agrees_with_the_infill_and_its_errors_are_pre_simulation(smoke_
     ref = np.array([opt["refine"]["reference_point"][o] for o in ("f1", "f2")])
     both = pd.concat([samples, infill])
     ok = both[(both["status"] == "ok") & both["feasible"].astype(bool)]
-    F = ok[["f1", "f2"]].to_numpy(float)
-    F = F[np.all(F < ref, axis=1)]
-    F = F[np.lexsort((F[:, 1], F[:, 0]))]
-    hv, best_f2 = 0.0, ref[1]
-    for f1, f2 in F:
-        if f2 < best_f2:
-            hv += (ref[0] - f1) * (best_f2 - f2)
-            best_f2 = f2
+    hv = hand_hypervolume(ok[["f1", "f2"]].to_numpy(float), ref)
     assert hist["hypervolume"].iloc[-1] == pytest.approx(hv, rel=1e-9)
     base = ver[ver["role"] == "baseline"].iloc[0]
     assert ref == pytest.approx(cfg.audit.reference_factor * np.array([base["f1"], base["f2"]]), rel=1e-12)
@@ -187,7 +180,8 @@ def test_max_rounds_0_keeps_the_initial_front_and_optimum(smoke_run, tmp_path):
     pd.testing.assert_frame_equal(pareto, pd.read_csv(tmp_path / "smoke" / "pareto_initial.csv"))
     init = json.loads((tmp_path / "smoke" / "optimum_initial.json").read_text())
     assert opt["proposal"]["design"] == init["design"] and opt["proposal"]["f1_pred"] == init["f1_pred"]
-    assert opt["refine"]["designs"]["infill"] == len(infill) <= cfg.verify.front_points  # the front check only
+    assert opt["refine"]["designs"]["infill"] == len(infill)  # the front check and the final designs only
+    assert len(infill) <= cfg.verify.front_points + min(off.refine.final_designs, off.refine.max_designs)
 
 
 class _Stop:

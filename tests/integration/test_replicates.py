@@ -14,18 +14,7 @@ from pipeline.replicates import replicates
 SMOKE_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "smoke.yaml"
 
 
-def _hand_hypervolume(F, ref):
-    F = F[np.all(F < ref, axis=1)]
-    F = F[np.lexsort((F[:, 1], F[:, 0]))]
-    hv, best = 0.0, ref[1]
-    for f1, f2 in F:
-        if f2 < best:
-            hv += (ref[0] - f1) * (best - f2)
-            best = f2
-    return hv
-
-
-def test_replicates_table_from_the_run_folders(smoke_run):
+def test_replicates_table_from_the_run_folders(smoke_run, hand_hypervolume):
     cfg, folder = smoke_run
     sets = [f"run.data_dir={cfg.run.data_dir}", f"replicates.seeds=[{cfg.sample.seed}]"]
     table = replicates(SMOKE_CONFIG, sets, log=lambda s: None)
@@ -42,7 +31,7 @@ def test_replicates_table_from_the_run_folders(smoke_run):
     every = pd.concat([p[["f1", "f2", "feasible"]] for p in parts], ignore_index=True)
     every = every[every["feasible"].astype(bool)]
     ref = np.array([opt["refine"]["reference_point"][o] for o in ("f1", "f2")])
-    assert row["hypervolume"] == pytest.approx(_hand_hypervolume(every[["f1", "f2"]].to_numpy(float), ref), rel=1e-9)
+    assert row["hypervolume"] == pytest.approx(hand_hypervolume(every[["f1", "f2"]].to_numpy(float), ref), rel=1e-9)
     md = (folder.path / "replicates.md").read_text()
     assert "Spread over the seeds" in md and f"| {cfg.sample.seed} |" in md
     again = replicates(SMOKE_CONFIG, sets, log=lambda s: None)  # resumable: every stage up to date

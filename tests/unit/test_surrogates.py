@@ -18,7 +18,7 @@ import pytest
 from pipeline.config import FitSection, ModelContext, parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.stages import StageError
-from pipeline.stages.fit import fit
+from pipeline.stages.fit import fit_metamodels
 from pipeline.surrogates import COMPOSED, METAMODELS, make_surrogate, smt
 from pipeline.surrogates.classifier import RegimeClassifier
 
@@ -159,7 +159,7 @@ def section(**kw):
 @pytest.fixture(scope="module")
 def fitted():
     df, failed = synthetic_responses()
-    return df, failed, fit(df, section(), CTX)
+    return df, failed, fit_metamodels(df, section(), CTX)
 
 
 def test_fit_excludes_failed_designs_and_validates_on_held_out_ones(fitted):
@@ -210,8 +210,8 @@ def test_fit_refits_the_selected_model_on_all_usable_designs(fitted):
 
 def test_fit_by_rmse_and_reproducible():
     df, _ = synthetic_responses(seed=8)
-    a = fit(df, section(criterion="rmse", responses=["max_rms"], select_by="test"), CTX)
-    b = fit(df, section(criterion="rmse", responses=["max_rms"], select_by="test"), CTX)
+    a = fit_metamodels(df, section(criterion="rmse", responses=["max_rms"], select_by="test"), CTX)
+    b = fit_metamodels(df, section(criterion="rmse", responses=["max_rms"], select_by="test"), CTX)
     pd.testing.assert_frame_equal(a.validation.drop(columns=["fit_time_s", "info"]),
                                   b.validation.drop(columns=["fit_time_s", "info"]))
     test = a.validation[a.validation["split"] == "test"]
@@ -221,7 +221,7 @@ def test_fit_by_rmse_and_reproducible():
 def test_fit_refuses_too_few_usable_designs():
     df, _ = synthetic_responses(n=14, n_failed=6)
     with pytest.raises(StageError, match="only 8 usable designs"):
-        fit(df, section(), CTX)
+        fit_metamodels(df, section(), CTX)
 
 
 # -- a Kriging per stop-contact regime ---------------------------------------
