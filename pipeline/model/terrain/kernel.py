@@ -1,0 +1,264 @@
+"""Compiled RK4 ride on a random road, over a batch of designs x conditions x roads (MODEL.md section 9).
+
+The ride model of section 6 (paper Eqs. 35-37) with the road under the wheel
+``x_r(t) = z(v t)``, ``x_r'(t) = v z'(v t)`` in place of ``A sin(omega t)``.
+The force law is the sinusoid study's own (:func:`~..ride.forces.isu_law`),
+called with the road displacement and velocity where it takes the road's
+phase sine and cosine: it computes ``q = A sin``, ``q' = A omega cos``, so a
+parameter row with ``AMP = OMEGA = 1`` (:func:`.study.terrain_cases`) makes
+it read (q, q') exactly (a product by 1.0 is exact) and the sinusoid kernel
+is untouched.
+
+Each run starts from the static position at rest (w = 0, x_s' = 0) at t = 0
+and takes fixed RK4 steps of ``dt`` through ``n_settle`` steps of settling and
+``n_window`` steps of window. The step is at most 0.5 ms: the sampling
+interval of the Wk filter (at least 2 kHz, :mod:`.weighting`) and the largest
+substep the sinusoid study measured as accurate on a stop's damping ramp
+(RideSettings.contact_step), so no step is refined for the law's pieces; a
+step whose trial stages leave the model's reach is redone in
+:data:`~..ride.integrator.SUBSTEPS` substeps, and the run fails (status code
+of :mod:`..ride.results`) only when the trajectory itself, or a substep's
+trial stage, leaves it (section 6).
+
+Over the window (figures :data:`FIGURES`): the integral of x_s''^2 by the
+RK4 weights of each step's stages (as in :mod:`..ride.integrator`), the Wk-
+weighted acceleration a_w sampled at every step's end (the filter runs from
+t = 0), its square and fourth power, the peaks of |x_s''| and |F_cs| refined
+between samples, the travel extremes and the share of the step ends on a stop.
+
+Like :class:`~..ride.integrator.Integrator`, the kernels are templates
+compiled per force law (the tests run a linear spring-damper through them),
+cached on disk under the hash of the sources they are compiled from.
+"""
+from __future__ import annotations
+
+import inspect
+import sys
+
+import numpy as np
+
+from .. import linkage as _linkage
+from ..ride import forces as _forces
+from ..ride.columns import C_LJA, C_LRE
+from ..ride.integrator import F_ACC, F_CODE, F_SIDE, F_W, SUBSTEPS, _compile, _refined_peak, _source_hash
+from ..ride.results import OK
+from . import road as _road
+from . import weighting as _weighting
+from .road import road_at
+from .weighting import sos_sample
+
+#: Figures of a run over its window (the last axis of the kernel's output), name and meaning.
+FIGURES = (
+    ("MEANSQ", "mean of x_s''^2 [m^2/s^4]"),
+    ("AW2", "mean of a_w^2 (Wk-weighted x_s'') [m^2/s^4]"),
+    ("VDV4", "integral of a_w^4 [m^4/s^7]"),
+    ("PEAK", "peak |x_s''| [m/s^2]"),
+    ("SIDE", "peak |F_cs| [N]"),
+    ("WMIN", "smallest wheel travel [m]"),
+    ("WMAX", "largest wheel travel [m]"),
+    ("PEN", "largest travel past a stop [m]"),
+    ("ONSTOP", "share of the window's step ends past a stop [-]"),
+)
+N_FIG = len(FIGURES)
+G_MEANSQ, G_AW2, G_VDV4, G_PEAK, G_SIDE, G_WMIN, G_WMAX, G_PEN, G_ONSTOP = range(N_FIG)
+#: The templates numba inlines into their callers (the substeps stay a call).
+INLINED = ("_road_rk4", "_road_step", "_start")
+# Trajectory columns (:meth:`TerrainIntegrator.trajectory`): t, x_s, x_s', w, x_s'', F_cs, a_w.
+TRAJECTORY_COLUMNS = ("t", "xs", "vs", "w", "acc", "side_force", "weighted_acc")
+
+
+# -- templates: compiled per force law by TerrainIntegrator; ``forces`` and ``_road_rk4`` are bound there ----
+
+def _road_rk4(xs, vs, t, dt, f0, road, inv_dx, dx, v, p, tables):
+    """One RK4 step of dt from (xs, vs) at time t (forces f0 known) on the road table ``road`` at speed v.
+
+    Returns (xs, vs, code, sq, f1): code != OK when a trial stage left the
+    reach; sq the step's integral of x_s''^2 by the RK4 weights; f1 the forces
+    at the step's end (its code != OK when the end state is out of the reach).
+    """
+    a1 = f0[F_ACC]
+    h2 = 0.5 * dt
+    zh, dzh = road_at(road, inv_dx, dx, v * (t + h2))
+    z1, dz1 = road_at(road, inv_dx, dx, v * (t + dt))
+    s2 = forces(zh, v * dzh, xs + h2 * vs, vs + h2 * a1, p, tables)  # noqa: F821 (bound by TerrainIntegrator)
+    if s2[F_CODE] != OK:
+        return xs, vs, s2[F_CODE], 0.0, f0
+    v2 = vs + h2 * a1
+    s3 = forces(zh, v * dzh, xs + h2 * v2, vs + h2 * s2[F_ACC], p, tables)  # noqa: F821
+    if s3[F_CODE] != OK:
+        return xs, vs, s3[F_CODE], 0.0, f0
+    v3 = vs + h2 * s2[F_ACC]
+    s4 = forces(z1, v * dz1, xs + dt * v3, vs + dt * s3[F_ACC], p, tables)  # noqa: F821
+    if s4[F_CODE] != OK:
+        return xs, vs, s4[F_CODE], 0.0, f0
+    v4 = vs + dt * s3[F_ACC]
+    xn = xs + dt / 6.0 * (vs + 2.0 * v2 + 2.0 * v3 + v4)
+    vn = vs + dt / 6.0 * (a1 + 2.0 * s2[F_ACC] + 2.0 * s3[F_ACC] + s4[F_ACC])
+    sq = dt / 6.0 * (a1 * a1 + 2.0 * s2[F_ACC] ** 2 + 2.0 * s3[F_ACC] ** 2 + s4[F_ACC] ** 2)
+    return xn, vn, OK, sq, forces(z1, v * dz1, xn, vn, p, tables)  # noqa: F821
+
+
+def _road_step(xs, vs, t, dt, f0, road, inv_dx, dx, v, p, tables):
+    """A step of dt, redone in SUBSTEPS substeps when a trial stage leaves the reach: (xs, vs, code, sq, f)."""
+    xn, vn, code, sq, f1 = _road_rk4(xs, vs, t, dt, f0, road, inv_dx, dx, v, p, tables)  # noqa: F821
+    if code == OK:
+        return xn, vn, f1[F_CODE], sq, f1
+    return _road_substeps(xs, vs, t, dt, f0, road, inv_dx, dx, v, p, tables)  # noqa: F821
+
+
+def _road_substeps(xs, vs, t, dt, f0, road, inv_dx, dx, v, p, tables):
+    """:func:`_road_step` in SUBSTEPS equal substeps (a call, not inlined: rare, and it would double the
+    compiled law's copies)."""
+    hs = dt / SUBSTEPS
+    sq = 0.0
+    f = f0
+    for j in range(SUBSTEPS):
+        xs, vs, code, q, f = _road_rk4(xs, vs, t + j * hs, hs, f, road, inv_dx, dx, v, p, tables)  # noqa: F821
+        if code != OK or f[F_CODE] != OK:
+            return xs, vs, code if code != OK else f[F_CODE], sq, f
+        sq += q
+    return xs, vs, OK, sq, f
+
+
+def _start(p, tables, road, inv_dx, dx, v):
+    """The static position at rest on the road (x_s = z(0), x_s' = 0) and its forces."""
+    z0, dz0 = road_at(road, inv_dx, dx, 0.0)
+    return z0, 0.0, forces(z0, v * dz0, z0, 0.0, p, tables)  # noqa: F821
+
+
+def _run(P, tables, roads, road_of, speed, dx, dt, n_settle, n_window, sos, fig, status):
+    """Every row's run: ``n_settle + n_window`` steps of dt from rest, the window's figures into ``fig``.
+
+    Parameters
+    ----------
+    P : ndarray, shape (m, N_COLS)
+        Parameter rows (AMP = OMEGA = 1: the law reads the road's q, q').
+    tables : ndarray
+        The force law's tables (:attr:`~..ride.cases.Cases.tables`).
+    roads : ndarray, shape (n_roads, n_knots, 3)
+        Road tables (:class:`~.road.RoadTable` values), knots dx [m] apart.
+    road_of : ndarray of int, shape (m,)
+        Each row's road.
+    speed : ndarray, shape (m,)
+        Each row's speed [m/s].
+    dx, dt : float
+        Knot spacing [m] and RK4 step [s] (the Wk filter's sampling interval).
+    n_settle, n_window : int
+        Steps of settling and of the window.
+    sos : ndarray, shape (n_sections, 6)
+        The Wk filter's sections at the rate 1 / dt.
+    fig : ndarray, shape (m, N_FIG)
+        Output (:data:`FIGURES`).
+    status : ndarray of int, shape (m,)
+        Rows with a nonzero status are skipped; set to the failure code of a run that leaves the reach.
+    """
+    inv_dx = 1.0 / dx
+    zi = np.zeros((sos.shape[0], 2))
+    for i in range(P.shape[0]):
+        if status[i] != OK:
+            continue
+        p = P[i]
+        road = roads[road_of[i]]
+        v = speed[i]
+        xs, vs, f = _start(p, tables, road, inv_dx, dx, v)  # noqa: F821
+        if f[F_CODE] != OK:
+            status[i] = f[F_CODE]
+            continue
+        zi[:, :] = 0.0
+        sos_sample(sos, zi, f[F_ACC])
+        sq = aw2 = aw4 = 0.0
+        peak = side = a1 = c1 = 0.0
+        a2 = c2 = -1.0
+        wmin, wmax = np.inf, -np.inf
+        onstop = 0
+        for k in range(n_settle + n_window):
+            xs, vs, code, q, f = _road_step(xs, vs, k * dt, dt, f, road, inv_dx, dx, v, p, tables)  # noqa: F821
+            if code != OK:
+                status[i] = code
+                break
+            y = sos_sample(sos, zi, f[F_ACC])
+            a, c, w = abs(f[F_ACC]), abs(f[F_SIDE]), f[F_W]
+            if k >= n_settle:
+                sq += q
+                aw2 += y * y
+                aw4 += y * y * y * y
+                if k > n_settle:  # the last sample is between two in the window: refine its peak
+                    peak = max(peak, _refined_peak(a2, a1, a), a)
+                    side = max(side, _refined_peak(c2, c1, c), c)
+                else:
+                    peak, side = a, c
+                wmin = min(wmin, w)
+                wmax = max(wmax, w)
+                if w > p[C_LJA] or w < p[C_LRE]:
+                    onstop += 1
+            a2, a1, c2, c1 = a1, a, c1, c
+        if status[i] != OK:
+            continue
+        fig[i, G_MEANSQ] = sq / (n_window * dt)
+        fig[i, G_AW2] = aw2 / n_window
+        fig[i, G_VDV4] = aw4 * dt
+        fig[i, G_PEAK] = peak
+        fig[i, G_SIDE] = side
+        fig[i, G_WMIN] = wmin
+        fig[i, G_WMAX] = wmax
+        fig[i, G_PEN] = max(_linkage.stop_penetration(wmax, p[C_LJA], p[C_LRE]),
+                            _linkage.stop_penetration(wmin, p[C_LJA], p[C_LRE]))
+        fig[i, G_ONSTOP] = onstop / n_window
+
+
+def _trajectory(p, tables, road, speed, dx, dt, n_steps, sos):
+    """One run's history at every step end from rest: (out (n_steps + 1, 7) of TRAJECTORY_COLUMNS, code)."""
+    inv_dx = 1.0 / dx
+    zi = np.zeros((sos.shape[0], 2))
+    out = np.full((n_steps + 1, 7), np.nan)
+    xs, vs, f = _start(p, tables, road, inv_dx, dx, speed)  # noqa: F821
+    code = f[F_CODE]
+    for k in range(n_steps + 1):
+        out[k, 0] = k * dt
+        out[k, 1] = xs
+        out[k, 2] = vs
+        if code != OK:
+            break
+        out[k, 3] = f[F_W]
+        out[k, 4] = f[F_ACC]
+        out[k, 5] = f[F_SIDE]
+        out[k, 6] = sos_sample(sos, zi, f[F_ACC])
+        if k == n_steps:
+            break
+        xs, vs, code, q, f = _road_step(xs, vs, k * dt, dt, f, road, inv_dx, dx, speed, p, tables)  # noqa: F821
+    return out, code
+
+
+class TerrainIntegrator:
+    """The terrain kernels compiled around a force law ``forces(q, q', xs, vs, p, tables)``.
+
+    The law returns the tuple of :func:`~..ride.forces.isu_law` (acc, F_cs, w, ..., code, ...);
+    here its first two arguments are the road's displacement q [m] and velocity q' [m/s].
+
+    Parameters
+    ----------
+    forces : numba dispatcher
+    sources : tuple of module, optional
+        Modules the law is compiled from; when given, the kernels are cached on disk under their hash.
+
+    Attributes
+    ----------
+    run : numba dispatcher
+        :func:`_run`.
+    trajectory : numba dispatcher
+        :func:`_trajectory`.
+    """
+
+    def __init__(self, forces, sources=None):
+        cache = sources is not None
+        tag = _source_hash(sources + (sys.modules[__name__], _road, _weighting)) if cache else "nocache"
+        ns = dict(globals())
+        ns["forces"] = forces
+        for name in ("_road_rk4", "_road_substeps", "_road_step", "_start"):
+            ns[name] = _compile(globals()[name], ns, tag, cache, inline=name in INLINED)
+        self.run = _compile(_run, ns, tag, cache)
+        self.trajectory = _compile(_trajectory, ns, tag, cache)
+
+
+#: The terrain kernels of the ISU model.
+ISU_TERRAIN = TerrainIntegrator(_forces.isu_law, sources=_forces.SOURCES + (inspect.getmodule(_compile),))

@@ -1,0 +1,181 @@
+"""Runs of the ride model on ISO 8608 roads: settings, one run per design x condition x road (MODEL.md section 9).
+
+:func:`simulate_roads` packs the runs into the sinusoid study's parameter rows
+(:func:`~..ride.build_cases`, with ``AMP = OMEGA = 1`` so the force law reads
+the road's q and q', :mod:`.kernel`), builds one road table per class and
+seed (:func:`~.road.road_table`), runs the compiled kernel and returns a
+:class:`RoadRuns` with a status and a message per run, as
+:class:`~..ride.RideResult` does: a failed run is data, never a silent NaN
+(its numbers are NaN and its status says why).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..parameters import ISUParameters
+from ..ride.cases import build_cases
+from ..ride.columns import C_AMP, C_OMEGA
+from ..ride.results import INVALID_DESIGN, OK, STATUS_MESSAGES, reasons
+from . import kernel as _k
+from .road import check_class, road_table
+from .weighting import MIN_RATE, wk_sos
+
+ROAD_MARGIN = 1.0  # Road [m] tabulated past the farthest point a run reaches.
+
+
+@dataclass(frozen=True)
+class TerrainSettings:
+    """Numerical settings of a run on a road (MODEL.md section 9).
+
+    The step is the Wk filter's sampling interval (:data:`~.weighting.MIN_RATE`:
+    at least 2 kHz) and at most the sinusoid study's measured stop-contact
+    substep (0.5 ms), so it resolves the road's highest frequency n_hi v
+    (42 Hz at 15 m/s: 47 steps a cycle). Measured against solve_ivp (RK45,
+    rtol 1e-9) on the exact sum of cosines: README, "Ride on terrain".
+
+    Attributes
+    ----------
+    step : float
+        RK4 step and Wk sampling interval [s], at most 1 / MIN_RATE.
+    t_settle, t_window : float
+        Settling time and reporting window [s].
+    law_table : bool
+        Read the linkage's part of the law from its spline table (:mod:`..ride.law_table`).
+    """
+
+    step: float = 5e-4
+    t_settle: float = 10.0
+    t_window: float = 60.0
+    law_table: bool = True
+
+    def __post_init__(self):
+        checks = {"step": 0 < self.step <= 1.0 / MIN_RATE * (1 + 1e-9), "t_settle": self.t_settle >= 0,
+                  "t_window": self.t_window > 0}
+        for name, ok in checks.items():
+            if not ok:
+                raise ValueError(f"terrain setting {name}={getattr(self, name)!r} is out of range"
+                                 + (f" (0 < step <= {1 / MIN_RATE:g} s)" if name == "step" else ""))
+
+    @property
+    def steps(self):
+        """(settling steps, window steps)."""
+        return int(round(self.t_settle / self.step)), max(int(round(self.t_window / self.step)), 1)
+
+
+#: Figures of a run and of a pooled condition, in the order of ``isu evaluate --road``'s output.
+FIGURE_NAMES = ("rms_acceleration", "weighted_rms_acceleration", "vdv", "peak_acceleration", "max_side_force",
+                "travel_min", "travel_max", "stop_penetration", "stop_time_share")
+
+
+@dataclass
+class RoadRuns:
+    """Runs on roads, one entry per run.
+
+    Attributes
+    ----------
+    status, message : ndarray of str
+        ``"ok"`` or ``"failed"``, and why.
+    status_code : ndarray of int
+        :class:`~..ride.Status` code (0 when ok).
+    rms_acceleration, weighted_rms_acceleration : ndarray
+        RMS of x_s'' and a_w (ISO 2631-1 Wk) over the window [m/s^2].
+    vdv : ndarray
+        Vibration dose value of a_w over the window [m/s^1.75].
+    peak_acceleration, max_side_force : ndarray
+        Peak |x_s''| [m/s^2] and |F_cs| [N] over the window.
+    travel_min, travel_max, stop_penetration : ndarray
+        Wheel-travel extremes and the largest travel past a stop [m].
+    stop_time_share : ndarray
+        Share of the window on a stop [-].
+    """
+
+    status: np.ndarray
+    status_code: np.ndarray
+    message: np.ndarray
+    rms_acceleration: np.ndarray
+    weighted_rms_acceleration: np.ndarray
+    vdv: np.ndarray
+    peak_acceleration: np.ndarray
+    max_side_force: np.ndarray
+    travel_min: np.ndarray
+    travel_max: np.ndarray
+    stop_penetration: np.ndarray
+    stop_time_share: np.ndarray
+
+    def __len__(self):
+        return len(self.status)
+
+    @property
+    def reason(self):
+        """The status code's name per run (``""`` when ok)."""
+        return reasons(self.status_code)
+
+    def take(self, idx):
+        """The entries ``idx`` as new RoadRuns."""
+        return RoadRuns(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
+
+
+def terrain_cases(L1, L3, Dz, Dd, n, temperature_C, params, eos="bb", law_table=True):
+    """The sinusoid study's parameter rows with ``AMP = OMEGA = 1``: the force law then reads (q [m], q' [m/s])."""
+    cases = build_cases(L1, L3, Dz, Dd, n, temperature_C, 1.0, 1.0, params, eos=eos, law_table=law_table)
+    cases.P[:, C_AMP] = 1.0
+    cases.P[:, C_OMEGA] = 1.0
+    return cases
+
+
+def simulate_roads(L1, L3, Dz, Dd, n, temperature_C, speed, road_class, seed, params: ISUParameters,
+                   settings: TerrainSettings = TerrainSettings(), eos="bb", integrator=None) -> RoadRuns:
+    """One run per element (all arguments broadcast): the ride on road ``(road_class, seed)`` at ``speed``.
+
+    Parameters
+    ----------
+    L1, L3, Dz, Dd, n : array_like
+        Design [m, m, m, m, count].
+    temperature_C, speed : array_like
+        Ambient temperature [degC] and vehicle speed [m/s] (> 0).
+    road_class, seed : array_like of str, int
+        ISO 8608 class and the road's seed (:func:`~.road.phases`).
+    params : ISUParameters
+    settings : TerrainSettings
+    eos : str
+    integrator : TerrainIntegrator, optional
+        The kernels (default the ISU's, :data:`~.kernel.ISU_TERRAIN`).
+    """
+    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (L1, L3, Dz, Dd, n, temperature_C, speed)),
+                                 np.asarray(road_class, dtype=object), np.asarray(seed))
+    L1, L3, Dz, Dd, n, T, v, cls, sd = (a.ravel() for a in arrays)
+    if np.any(~(v > 0)):
+        raise ValueError(f"speed must be > 0 m/s, got {v[~(v > 0)][0]!r}")
+    cls = np.array([check_class(c) for c in cls], dtype=object)
+    cases = terrain_cases(L1, L3, Dz, Dd, n, T, params, eos=eos, law_table=settings.law_table)
+    n_settle, n_window = settings.steps
+    t_end = (n_settle + n_window + 1) * settings.step
+    keys = sorted(set(zip(cls, sd.astype(int))))
+    tabs = [road_table(c, s, v[(cls == c) & (sd == s)].max() * t_end + ROAD_MARGIN) for c, s in keys]
+    roads = np.zeros((len(tabs), max(len(t.values) for t in tabs), 3))
+    for r, t in enumerate(tabs):
+        roads[r, :len(t.values)] = t.values
+    road_of = np.array([keys.index((c, int(s))) for c, s in zip(cls, sd)], dtype=np.int64)
+    status = np.where(cases.status == "ok", OK, INVALID_DESIGN).astype(np.int64)
+    fig = np.full((len(L1), _k.N_FIG), np.nan)
+    kern = integrator or _k.ISU_TERRAIN
+    kern.run(cases.P, cases.tables, roads, road_of, v, tabs[0].spacing, settings.step, n_settle, n_window,
+             wk_sos(1.0 / settings.step), fig, status)
+    return _runs(fig, status, cases.message)
+
+
+def _runs(fig, status, design_message):
+    """RoadRuns from the kernel's figures and codes (NaN and the code's message where a run failed)."""
+    ok = status == OK
+    fig[~ok] = np.nan
+    message = np.array([design_message[i] if c == INVALID_DESIGN else STATUS_MESSAGES.get(int(c), "")
+                        for i, c in enumerate(status)], dtype=object)
+    message[ok] = ""
+    with np.errstate(invalid="ignore"):
+        cols = {"rms_acceleration": np.sqrt(fig[:, _k.G_MEANSQ]), "weighted_rms_acceleration": np.sqrt(fig[:, _k.G_AW2]),
+                "vdv": fig[:, _k.G_VDV4] ** 0.25, "peak_acceleration": fig[:, _k.G_PEAK],
+                "max_side_force": fig[:, _k.G_SIDE], "travel_min": fig[:, _k.G_WMIN], "travel_max": fig[:, _k.G_WMAX],
+                "stop_penetration": fig[:, _k.G_PEN], "stop_time_share": fig[:, _k.G_ONSTOP]}
+    return RoadRuns(status=np.where(ok, "ok", "failed").astype(object), status_code=status, message=message, **cols)
