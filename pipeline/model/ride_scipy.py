@@ -47,8 +47,7 @@ class ScipyRide:
         body feels the stop force alone and F_cs is NaN.
         """
         p = self.params
-        q = self.amplitude * np.sin(self.omega * t)
-        qd = self.amplitude * self.omega * np.cos(self.omega * t)
+        q, qd = self.road(t)
         w, wd = q - xs, qd - vs
         k = self.geom.state(np.array([w]))
         V = self.charge.V_static - p.A_o * k["dY"][0]
@@ -59,6 +58,10 @@ class ScipyRide:
         F_P = P * p.A_o + damper_force(G * wd, self.c_comp, self.c_reb)
         F_w = wheel_force(F_P, G, th3, p.mu) + self.stop(w, wd)
         return F_w / p.sprung_mass - p.g, side_force(F_P, th3, p.mu), w
+
+    def road(self, t):
+        """Road displacement q [m] and velocity q' [m/s] at time t: ``A sin(omega t)`` (Eq. 35)."""
+        return self.amplitude * np.sin(self.omega * t), self.amplitude * self.omega * np.cos(self.omega * t)
 
     def stop(self, w, wd):
         """Travel-stop force on the wheel [N] (MODEL.md section 6)."""

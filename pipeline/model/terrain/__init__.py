@@ -11,3 +11,5 @@ Modules, one per concept:
 """
 from .road import CLASSES, check_class, profile, psd, road_table
 from .runs import FIGURE_NAMES, RoadRuns, TerrainSettings, simulate_roads
+from .study import (RideLimit, TerrainCondition, TerrainStudyResult, TerrainStudySettings, evaluate_terrain,
+                    limit_speed, pool_roads, ride_limit)
