@@ -1,4 +1,4 @@
-"""Command line: ``isu evaluate | curves | damper`` for one design, and
+"""Command line: ``isu evaluate | curves | damper | ride-limit`` for one design, and
 ``isu <stage> | run --config FILE`` for the pipeline.
 
 All output is in SI units (temperatures in degC). ``--json`` prints one JSON
@@ -148,9 +148,12 @@ def _condition_docs(res, settings, i=0):
 
 
 def cmd_evaluate(args):
+    from . import cli_terrain
     from .model.study import OBJECTIVES, evaluate_designs
 
     design, cfg, params, eos = _model_inputs(args)
+    if cli_terrain.wants_terrain(args, cfg):
+        return cli_terrain.cmd_evaluate_terrain(args, design, cfg, params, eos, parse_list, UsageError)
     st = cfg.study
     temps = parse_list("temperature", args.temperature, above=-273.15) if args.temperature is not None else None
     freqs = parse_list("frequency", args.frequency, positive=True) if args.frequency is not None else None
@@ -260,6 +263,13 @@ def cmd_damper(args):
     return 0
 
 
+def cmd_ride_limit(args):
+    from . import cli_terrain
+
+    design, cfg, params, eos = _model_inputs(args)
+    return cli_terrain.cmd_ride_limit(args, design, cfg, params, eos, parse_list, UsageError)
+
+
 def cmd_stage(args):
     from .runner import run_stage
 
@@ -280,7 +290,8 @@ def cmd_run(args):
 
 # -- parser ------------------------------------------------------------------
 
-VALUE_OPTIONS = ("--points", "--velocity", "--temperature", "--frequency", "--amplitude")
+VALUE_OPTIONS = ("--points", "--velocity", "--temperature", "--frequency", "--amplitude", "--speed", "--seeds",
+                 "--limit", "--speeds")
 
 
 def _join_negative_values(argv):
@@ -313,9 +324,27 @@ def build_parser():
     e.add_argument("--charge", help=f"charge rule: {', '.join(CHARGE_CHOICES)}")
     e.add_argument("--orbit", help=f"reading of each condition: {', '.join(ORBIT_CHOICES)} (every steady state "
                                    "the grid of starts reaches, or the one from rest; default: the config's)")
-    e.add_argument("--config", help="YAML config (default: the built-in paper study)")
+    e.add_argument("--road", help="ISO 8608 class A..H: ride on random roads (MODEL.md 9) instead of the sinusoid")
+    e.add_argument("--speed", help="vehicle speed(s) on the road [m/s], comma-separated")
+    e.add_argument("--seeds", help="road seeds, comma-separated (default 1,2,3; figures pooled over them)")
+    e.add_argument("--start", choices=("static", "level"), help="start of each road run, at rest: the static "
+                   "position on the road (x_s(0) = z(0), MODEL.md 9; default) or over level ground (x_s(0) = 0)")
+    e.add_argument("--config", help="YAML config (default: the built-in paper study; with a terrain section and "
+                                    "no --frequency/--amplitude/--orbit, the terrain study)")
     e.add_argument("--json", action="store_true", help="print one JSON document")
     e.set_defaults(func=cmd_evaluate)
+
+    rl = sub.add_parser("ride-limit", help="highest speed on a road class at which a_w stays at or below a limit")
+    rl.add_argument("--design", required=True, help=design_help)
+    rl.add_argument("--road", help="ISO 8608 class A..H (default: the config's, E)")
+    rl.add_argument("--limit", help="a_w limit [m/s^2] (default 1.0)")
+    rl.add_argument("--temperature", help="ambient temperature [degC] (default 20)")
+    rl.add_argument("--speeds", help="grid of speeds [m/s], increasing, comma-separated (default 2,4,...,20)")
+    rl.add_argument("--seeds", help="road seeds, comma-separated (default 1,2,3)")
+    rl.add_argument("--start", choices=("static", "level"), help="start of each road run (as for evaluate)")
+    rl.add_argument("--config", help="YAML config (its terrain section, if any)")
+    rl.add_argument("--json", action="store_true", help="print one JSON document")
+    rl.set_defaults(func=cmd_ride_limit)
 
     c = sub.add_parser("curves", help="static characteristics against wheel travel")
     c.add_argument("--design", required=True, help=design_help)

@@ -391,6 +391,60 @@ class AuditSection(_Section):
         return v
 
 
+class TerrainSection(_Section):
+    """The terrain study (MODEL.md section 9; optional: :class:`~.model.terrain.TerrainStudySettings` and
+    :class:`~.model.terrain.TerrainSettings`, whose defaults these are). No stage reads it yet;
+    ``isu evaluate --config`` and ``isu ride-limit --config`` do."""
+
+    road_class: str = "D"
+    speeds_m_s: list[float] = Field(default_factory=lambda: [5.0, 10.0, 15.0], min_length=1)
+    temperatures_C: list[float] = Field(default_factory=lambda: [20.0, 70.0, 120.0], min_length=1)
+    seeds: list[int] = Field(default_factory=lambda: [1, 2, 3], min_length=1)
+    robustness_weight: float = Field(3.0, ge=0)  # lambda in f1 = mu + lambda sigma of a_w
+    deviation: Literal["population", "sample"] = "population"
+    L2_min_m: float = Field(0.13, gt=0)
+    L2_max_m: float = Field(0.19, gt=0)
+    limit_class: str = "E"  # the ride-limiting speed: ISO 8608 class, a_w limit, grid of speeds, temperature
+    limit_m_s2: float = Field(1.0, gt=0)
+    limit_speeds_m_s: list[float] = Field(default_factory=lambda: [float(v) for v in range(2, 21, 2)], min_length=1)
+    limit_temperature_C: float = 20.0
+    step_s: float = Field(5e-4, gt=0)  # RK4 step and Wk sampling interval (at most 0.5 ms: >= 2 kHz)
+    t_settle_s: float = Field(10.0, ge=0)
+    t_window_s: float = Field(60.0, gt=0)
+    start: Literal["static", "level"] = "static"  # at rest on the road (MODEL.md 9) or at x_s(0) = 0
+
+    @field_validator("seeds")
+    @classmethod
+    def _seeds(cls, v):
+        if any(s < 0 for s in v):
+            raise ValueError(f"seed {min(v)}: road seeds must be >= 0")
+        return v
+
+    @model_validator(mode="after")
+    def _settings_hold(self):
+        self.settings()
+        self.numerics()
+        return self
+
+    def settings(self, **changes):
+        """The terrain study's settings (``changes``: TerrainStudySettings fields instead of the section's)."""
+        from .model.terrain import TerrainStudySettings
+
+        own = dict(road_class=self.road_class, speeds=self.speeds_m_s, temperatures_C=self.temperatures_C,
+                   seeds=self.seeds, robustness_weight=self.robustness_weight, deviation=self.deviation,
+                   L2_min=self.L2_min_m, L2_max=self.L2_max_m, limit_class=self.limit_class, limit=self.limit_m_s2,
+                   limit_speeds=self.limit_speeds_m_s, limit_temperature_C=self.limit_temperature_C)
+        own.update({k: v for k, v in changes.items() if v is not None})
+        return TerrainStudySettings(**own)
+
+    def numerics(self):
+        """The runs' numerical settings (:class:`~.model.terrain.TerrainSettings`)."""
+        from .model.terrain import TerrainSettings
+
+        return TerrainSettings(step=self.step_s, t_settle=self.t_settle_s, t_window=self.t_window_s,
+                               start=self.start)
+
+
 class ReportSection(_Section):
     figure_dpi: int = Field(110, ge=50, le=600)
 
@@ -410,6 +464,7 @@ class Config(_Section):
     trajectories: TrajectoriesSection = TrajectoriesSection()
     audit: AuditSection = AuditSection()
     report: ReportSection = ReportSection()
+    terrain: Optional[TerrainSection] = None  # the terrain study (MODEL.md 9), only where a config asks for it
 
     def lineage_hash(self, stage: str) -> str:
         """Hash of the config keys and the code the outputs of ``stage`` depend on (:data:`LINEAGE`)."""
@@ -424,7 +479,9 @@ class Config(_Section):
         return hashlib.sha256(json.dumps(picked, sort_keys=True).encode()).hexdigest()[:16]
 
     def digest(self) -> str:
-        return hashlib.sha256(json.dumps(self.model_dump(mode="json"), sort_keys=True).encode()).hexdigest()[:16]
+        # A config without the optional terrain section keeps the digest it had before the section existed.
+        dump = self.model_dump(mode="json", exclude={"terrain"} if self.terrain is None else None)
+        return hashlib.sha256(json.dumps(dump, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _format_error(err: ValidationError, raw: dict) -> str:

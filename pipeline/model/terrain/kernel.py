@@ -9,7 +9,8 @@ parameter row with ``AMP = OMEGA = 1`` (:func:`.study.terrain_cases`) makes
 it read (q, q') exactly (a product by 1.0 is exact) and the sinusoid kernel
 is untouched.
 
-Each run starts from the static position at rest (w = 0, x_s' = 0) at t = 0
+Each run starts at rest at t = 0 from the static position on the road (w = 0,
+x_s = z(0), MODEL.md 9) or, as a setting, over level ground (x_s = 0, w = z(0)),
 and takes fixed RK4 steps of ``dt`` through ``n_settle`` steps of settling and
 ``n_window`` steps of window. The step is at most 0.5 ms: the sampling
 interval of the Wk filter (at least 2 kHz, :mod:`.weighting`) and the largest
@@ -120,13 +121,15 @@ def _road_substeps(xs, vs, t, dt, f0, road, inv_dx, dx, v, p, tables):
     return xs, vs, OK, sq, f
 
 
-def _start(p, tables, road, inv_dx, dx, v):
-    """The static position at rest on the road (x_s = z(0), x_s' = 0) and its forces."""
+def _start(p, tables, road, inv_dx, dx, v, level):
+    """The start at rest and its forces: the static position on the road (x_s = z(0), w = 0) or, when
+    ``level``, the static position over level ground (x_s = 0, w = z(0))."""
     z0, dz0 = road_at(road, inv_dx, dx, 0.0)
-    return z0, 0.0, forces(z0, v * dz0, z0, 0.0, p, tables)  # noqa: F821
+    xs = 0.0 if level else z0
+    return xs, 0.0, forces(z0, v * dz0, xs, 0.0, p, tables)  # noqa: F821
 
 
-def _run(P, tables, roads, road_of, speed, dx, dt, n_settle, n_window, sos, fig, status):
+def _run(P, tables, roads, road_of, speed, dx, dt, n_settle, n_window, sos, level, fig, status):
     """Every row's run: ``n_settle + n_window`` steps of dt from rest, the window's figures into ``fig``.
 
     Parameters
@@ -147,6 +150,8 @@ def _run(P, tables, roads, road_of, speed, dx, dt, n_settle, n_window, sos, fig,
         Steps of settling and of the window.
     sos : ndarray, shape (n_sections, 6)
         The Wk filter's sections at the rate 1 / dt.
+    level : bool
+        Start at x_s = 0 (w = z(0)) instead of the static position on the road (x_s = z(0)); at rest either way.
     fig : ndarray, shape (m, N_FIG)
         Output (:data:`FIGURES`).
     status : ndarray of int, shape (m,)
@@ -160,7 +165,7 @@ def _run(P, tables, roads, road_of, speed, dx, dt, n_settle, n_window, sos, fig,
         p = P[i]
         road = roads[road_of[i]]
         v = speed[i]
-        xs, vs, f = _start(p, tables, road, inv_dx, dx, v)  # noqa: F821
+        xs, vs, f = _start(p, tables, road, inv_dx, dx, v, level)  # noqa: F821
         if f[F_CODE] != OK:
             status[i] = f[F_CODE]
             continue
@@ -206,12 +211,13 @@ def _run(P, tables, roads, road_of, speed, dx, dt, n_settle, n_window, sos, fig,
         fig[i, G_ONSTOP] = onstop / n_window
 
 
-def _trajectory(p, tables, road, speed, dx, dt, n_steps, sos):
-    """One run's history at every step end from rest: (out (n_steps + 1, 7) of TRAJECTORY_COLUMNS, code)."""
+def _trajectory(p, tables, road, speed, dx, dt, n_steps, sos, level):
+    """One run's history at every step end from rest (``level`` as in :func:`_run`):
+    (out (n_steps + 1, 7) of TRAJECTORY_COLUMNS, code)."""
     inv_dx = 1.0 / dx
     zi = np.zeros((sos.shape[0], 2))
     out = np.full((n_steps + 1, 7), np.nan)
-    xs, vs, f = _start(p, tables, road, inv_dx, dx, speed)  # noqa: F821
+    xs, vs, f = _start(p, tables, road, inv_dx, dx, speed, level)  # noqa: F821
     code = f[F_CODE]
     for k in range(n_steps + 1):
         out[k, 0] = k * dt

@@ -23,6 +23,9 @@ from .road import check_class, road_table
 from .weighting import MIN_RATE, wk_sos
 
 ROAD_MARGIN = 1.0  # Road [m] tabulated past the farthest point a run reaches.
+#: Starts of a run, at rest at t = 0: the static position on the road (x_s = z(0), w = 0; MODEL.md 9) or
+#: over level ground (x_s = 0, w = z(0)).
+STARTS = ("static", "level")
 
 
 @dataclass(frozen=True)
@@ -43,16 +46,22 @@ class TerrainSettings:
         Settling time and reporting window [s].
     law_table : bool
         Read the linkage's part of the law from its spline table (:mod:`..ride.law_table`).
+    start : {"static", "level"}
+        :data:`STARTS`: MODEL.md's static position on the road, or x_s(0) = 0. A calm design's figures
+        do not depend on it; a design that rides its stops reads differently (a chaotic window).
     """
 
     step: float = 5e-4
     t_settle: float = 10.0
     t_window: float = 60.0
     law_table: bool = True
+    start: str = "static"
 
     def __post_init__(self):
         checks = {"step": 0 < self.step <= 1.0 / MIN_RATE * (1 + 1e-9), "t_settle": self.t_settle >= 0,
                   "t_window": self.t_window > 0}
+        if self.start not in STARTS:
+            raise ValueError(f"terrain setting start={self.start!r}: allowed {', '.join(STARTS)}")
         for name, ok in checks.items():
             if not ok:
                 raise ValueError(f"terrain setting {name}={getattr(self, name)!r} is out of range"
@@ -162,7 +171,7 @@ def simulate_roads(L1, L3, Dz, Dd, n, temperature_C, speed, road_class, seed, pa
     fig = np.full((len(L1), _k.N_FIG), np.nan)
     kern = integrator or _k.ISU_TERRAIN
     kern.run(cases.P, cases.tables, roads, road_of, v, tabs[0].spacing, settings.step, n_settle, n_window,
-             wk_sos(1.0 / settings.step), fig, status)
+             wk_sos(1.0 / settings.step), settings.start == "level", fig, status)
     return _runs(fig, status, cases.message)
 
 

@@ -36,15 +36,16 @@ class RoadScipyRide(ScipyRide):
 
 
 def simulate_road_scipy(design, temperature_C, speed, road_class, seed, params, t_settle, t_window, rate=2000.0,
-                        rtol=1e-9, atol=1e-12, method="RK45", eos="bb"):
-    """solve_ivp from the static position at rest (x_s = z(0), x_s' = 0) through t_settle + t_window [s].
+                        rtol=1e-9, atol=1e-12, method="RK45", eos="bb", level=False):
+    """solve_ivp from the static position at rest (x_s = z(0), x_s' = 0; ``level``: x_s = 0) through
+    t_settle + t_window [s].
 
     Returns a dict: ``rms_acceleration`` and ``weighted_rms_acceleration`` [m/s^2]
     over the window, ``max_side_force`` [N] (at the resampled instants),
     ``rhs_calls`` and ``status`` ("ok" or solve_ivp's message).
     """
     model = RoadScipyRide(design, temperature_C, speed, road_class, seed, params, eos)
-    y0 = [model.road(0.0)[0], 0.0, 0.0]
+    y0 = [0.0 if level else model.road(0.0)[0], 0.0, 0.0]
     t_end = t_settle + t_window
     sol = solve_ivp(model.rhs, (0.0, t_settle), y0, method=method, rtol=rtol, atol=atol, dense_output=True)
     win = solve_ivp(model.rhs, (t_settle, t_end), sol.y[:, -1], method=method, rtol=rtol, atol=atol,
