@@ -95,7 +95,7 @@ def cmd_evaluate_terrain(args, design, cfg, params, eos, parse_list, usage_error
                       **{key: getattr(fig, key)[j] for key in CONDITION_KEYS}, "status": str(fig.status[j]),
                       "message": str(fig.message[j]), "roads": roads})
     doc = jsonable({"design": design, "L2": res.L2[0], "eos": eos, "charge": params.charge,
-                    "seeds": list(settings.seeds), "start": numerics.start, "step_s": numerics.step, "t_settle_s": numerics.t_settle,
+                    "seeds": list(settings.seeds), "start": numerics.start, "step_s": numerics.step, "sample_rate_Hz": numerics.sample_rate, "t_settle_s": numerics.t_settle,
                     "t_window_s": numerics.t_window, "conditions": conds,
                     "f1": res.f1[0] if full_study else None, "f2": res.f2[0] if full_study else None,
                     "feasible": bool(res.feasible[0]), "message": str(res.message[0])})

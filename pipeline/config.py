@@ -408,7 +408,8 @@ class TerrainSection(_Section):
     limit_m_s2: float = Field(1.0, gt=0)
     limit_speeds_m_s: list[float] = Field(default_factory=lambda: [float(v) for v in range(2, 21, 2)], min_length=1)
     limit_temperature_C: float = 20.0
-    step_s: float = Field(5e-4, gt=0)  # RK4 step and Wk sampling interval (at most 0.5 ms: >= 2 kHz)
+    sample_rate_Hz: float = Field(2000.0, ge=2000.0)  # of x_s'' for the Wk filter (MODEL.md 9: at least 2 kHz)
+    samples_per_step: int = Field(4, ge=1)  # the RK4 step: samples_per_step / sample_rate_Hz, at most 2.5 ms
     t_settle_s: float = Field(10.0, ge=0)
     t_window_s: float = Field(60.0, gt=0)
     start: Literal["static", "level"] = "static"  # at rest on the road (MODEL.md 9) or at x_s(0) = 0
@@ -441,8 +442,8 @@ class TerrainSection(_Section):
         """The runs' numerical settings (:class:`~.model.terrain.TerrainSettings`)."""
         from .model.terrain import TerrainSettings
 
-        return TerrainSettings(step=self.step_s, t_settle=self.t_settle_s, t_window=self.t_window_s,
-                               start=self.start)
+        return TerrainSettings(sample_rate=self.sample_rate_Hz, samples_per_step=self.samples_per_step,
+                               t_settle=self.t_settle_s, t_window=self.t_window_s, start=self.start)
 
 
 class ReportSection(_Section):

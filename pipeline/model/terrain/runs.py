@@ -26,46 +26,70 @@ ROAD_MARGIN = 1.0  # Road [m] tabulated past the farthest point a run reaches.
 #: Starts of a run, at rest at t = 0: the static position on the road (x_s = z(0), w = 0; MODEL.md 9) or
 #: over level ground (x_s = 0, w = z(0)).
 STARTS = ("static", "level")
+MAX_STEP = 2.5e-3  # Largest RK4 step [s]: RideSettings.stiff_step, accurate on a stop past its ramp.
 
 
 @dataclass(frozen=True)
 class TerrainSettings:
     """Numerical settings of a run on a road (MODEL.md section 9).
 
-    The step is the Wk filter's sampling interval (:data:`~.weighting.MIN_RATE`:
-    at least 2 kHz) and at most the sinusoid study's measured stop-contact
-    substep (0.5 ms), so it resolves the road's highest frequency n_hi v
-    (42 Hz at 15 m/s: 47 steps a cycle). Measured against solve_ivp (RK45,
-    rtol 1e-9) on the exact sum of cosines: README, "Ride on terrain".
+    The Wk filter samples x_s'' at ``sample_rate`` (at least 2 kHz,
+    :data:`~.weighting.MIN_RATE`); the RK4 step is ``samples_per_step``
+    sampling intervals (default 4: 2 ms, 12 steps a cycle of the road's
+    highest frequency n_hi v = 42 Hz at 15 m/s), the samples inside a step
+    read off the step's cubic Hermite interpolant (:mod:`.kernel`). Against
+    solve_ivp (RK45, rtol 1e-9, exact sum of cosines, 1 s + 3 s runs of the
+    baseline and the paper's optimum on D at 15 m/s and E at 10 m/s): RMS of
+    x_s'' within 5e-6, a_w within 2e-5 off the stops (1 ms: 1e-6, 7e-7); on a
+    stop 1.0e-4 and 1.9e-4, as at 0.5 ms (the contact's substeps set it).
+    Twice the work at 1 ms, four times at 0.5 ms. A step
+    that touches a stop's damping ramp or straddles a stop's contact is redone
+    in its sampling intervals (at most 0.5 ms, the substep the sinusoid study
+    measured as accurate there: RideSettings.contact_step); the step stays
+    within the 2.5 ms that study measured on a stop past its ramp and across a
+    reversal of the damper's stroke (RideSettings.stiff_step). Measured
+    against solve_ivp (RK45, rtol 1e-9) on the exact sum of cosines: README,
+    "Ride on terrain".
 
     Attributes
     ----------
-    step : float
-        RK4 step and Wk sampling interval [s], at most 1 / MIN_RATE.
+    sample_rate : float
+        Sampling rate of the Wk filter [Hz], at least MIN_RATE.
+    samples_per_step : int
+        Samples per RK4 step; the step is samples_per_step / sample_rate <= MAX_STEP [s].
     t_settle, t_window : float
         Settling time and reporting window [s].
     law_table : bool
         Read the linkage's part of the law from its spline table (:mod:`..ride.law_table`).
     start : {"static", "level"}
         :data:`STARTS`: MODEL.md's static position on the road, or x_s(0) = 0. A calm design's figures
-        do not depend on it; a design that rides its stops reads differently (a chaotic window).
+        hardly depend on it; a design that rides its stops reads differently (a chaotic window).
     """
 
-    step: float = 5e-4
+    sample_rate: float = MIN_RATE
+    samples_per_step: int = 4
     t_settle: float = 10.0
     t_window: float = 60.0
     law_table: bool = True
     start: str = "static"
 
     def __post_init__(self):
-        checks = {"step": 0 < self.step <= 1.0 / MIN_RATE * (1 + 1e-9), "t_settle": self.t_settle >= 0,
-                  "t_window": self.t_window > 0}
         if self.start not in STARTS:
             raise ValueError(f"terrain setting start={self.start!r}: allowed {', '.join(STARTS)}")
+        checks = {"sample_rate": self.sample_rate >= MIN_RATE,
+                  "samples_per_step": (self.samples_per_step == int(self.samples_per_step) and self.samples_per_step >= 1
+                                       and self.samples_per_step / self.sample_rate <= MAX_STEP * (1 + 1e-9)),
+                  "t_settle": self.t_settle >= 0, "t_window": self.t_window > 0}
+        hints = {"sample_rate": f" (at least {MIN_RATE:g} Hz)",
+                 "samples_per_step": f" (an integer >= 1, the step samples_per_step / sample_rate <= {MAX_STEP:g} s)"}
         for name, ok in checks.items():
             if not ok:
-                raise ValueError(f"terrain setting {name}={getattr(self, name)!r} is out of range"
-                                 + (f" (0 < step <= {1 / MIN_RATE:g} s)" if name == "step" else ""))
+                raise ValueError(f"terrain setting {name}={getattr(self, name)!r} is out of range{hints.get(name, '')}")
+
+    @property
+    def step(self):
+        """RK4 step [s]."""
+        return self.samples_per_step / self.sample_rate
 
     @property
     def steps(self):
@@ -170,8 +194,8 @@ def simulate_roads(L1, L3, Dz, Dd, n, temperature_C, speed, road_class, seed, pa
     status = np.where(cases.status == "ok", OK, INVALID_DESIGN).astype(np.int64)
     fig = np.full((len(L1), _k.N_FIG), np.nan)
     kern = integrator or _k.ISU_TERRAIN
-    kern.run(cases.P, cases.tables, roads, road_of, v, tabs[0].spacing, settings.step, n_settle, n_window,
-             wk_sos(1.0 / settings.step), settings.start == "level", fig, status)
+    kern.run(cases.P, cases.tables, roads, road_of, v, tabs[0].spacing, settings.step, int(settings.samples_per_step),
+             n_settle, n_window, wk_sos(settings.sample_rate), settings.start == "level", fig, status)
     return _runs(fig, status, cases.message)
 
 
