@@ -179,20 +179,39 @@ def simulate_roads(L1, L3, Dz, Dd, n, temperature_C, speed, road_class, seed, pa
     arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (L1, L3, Dz, Dd, n, temperature_C, speed)),
                                  np.asarray(road_class, dtype=object), np.asarray(seed))
     L1, L3, Dz, Dd, n, T, v, cls, sd = (a.ravel() for a in arrays)
+    cases = terrain_cases(L1, L3, Dz, Dd, n, T, params, eos=eos, law_table=settings.law_table)
+    return run_cases(cases, v, cls, sd, settings, integrator)
+
+
+def run_cases(cases, speed, road_class, seed, settings: TerrainSettings = TerrainSettings(), integrator=None) -> RoadRuns:
+    """The runs of parameter rows already built (:func:`terrain_cases`, or a test's own law's rows).
+
+    Parameters
+    ----------
+    cases : Cases
+        One row per run, ``AMP = OMEGA = 1``.
+    speed, road_class, seed : array_like, shape (m,)
+        Speed [m/s] (> 0), ISO 8608 class and road seed of each run.
+    settings : TerrainSettings
+    integrator : TerrainIntegrator, optional
+        The kernels (default the ISU's, :data:`~.kernel.ISU_TERRAIN`).
+    """
+    m = len(cases.P)
+    v = np.broadcast_to(np.asarray(speed, dtype=float), (m,))
+    cls = np.array([check_class(c) for c in np.broadcast_to(np.asarray(road_class, dtype=object), (m,))], dtype=object)
+    sd = np.broadcast_to(np.asarray(seed), (m,)).astype(int)
     if np.any(~(v > 0)):
         raise ValueError(f"speed must be > 0 m/s, got {v[~(v > 0)][0]!r}")
-    cls = np.array([check_class(c) for c in cls], dtype=object)
-    cases = terrain_cases(L1, L3, Dz, Dd, n, T, params, eos=eos, law_table=settings.law_table)
     n_settle, n_window = settings.steps
     t_end = (n_settle + n_window + 1) * settings.step
-    keys = sorted(set(zip(cls, sd.astype(int))))
+    keys = sorted(set(zip(cls, sd)))
     tabs = [road_table(c, s, v[(cls == c) & (sd == s)].max() * t_end + ROAD_MARGIN) for c, s in keys]
     roads = np.zeros((len(tabs), max(len(t.values) for t in tabs), 3))
     for r, t in enumerate(tabs):
         roads[r, :len(t.values)] = t.values
-    road_of = np.array([keys.index((c, int(s))) for c, s in zip(cls, sd)], dtype=np.int64)
+    road_of = np.array([keys.index((c, s)) for c, s in zip(cls, sd)], dtype=np.int64)
     status = np.where(cases.status == "ok", OK, INVALID_DESIGN).astype(np.int64)
-    fig = np.full((len(L1), _k.N_FIG), np.nan)
+    fig = np.full((m, _k.N_FIG), np.nan)
     kern = integrator or _k.ISU_TERRAIN
     kern.run(cases.P, cases.tables, roads, road_of, v, tabs[0].spacing, settings.step, int(settings.samples_per_step),
              n_settle, n_window, wk_sos(settings.sample_rate), settings.start == "level", fig, status)
