@@ -117,9 +117,10 @@ test: $(STAMP) browser
 test-slow: $(STAMP) browser
 	$(PY) -m pytest -q -m "slow or not slow"
 
-## benchmark: speed of the compiled batch model against a plain solve_ivp loop
+## benchmark: speed of the compiled batch model (sinusoid and terrain studies) against a plain solve_ivp loop
 benchmark: $(STAMP)
 	$(PY) benchmarks/simulate.py
+	$(PY) benchmarks/terrain.py
 
 ## clean: remove the run folder of CONFIG
 clean:
