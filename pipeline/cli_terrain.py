@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 
+from .cli import _fmt as _num
 from .jsonable import jsonable
 
 #: Figures of each condition in ``isu evaluate --road ... --json``.
@@ -106,10 +107,6 @@ def cmd_evaluate_terrain(args, design, cfg, params, eos, parse_list, usage_error
     return 0
 
 
-def _num(v, spec):
-    return "-".rjust(len(format(0.0, spec))) if v is None else format(v, spec)
-
-
 def _print(doc, settings, full_study):
     d = doc["design"]
     print(f"design  {', '.join(f'{k}={v:g}' for k, v in d.items())}   L2 = {_num(doc['L2'], '.5f')} m   "
@@ -160,5 +157,5 @@ def cmd_ride_limit(args, design, cfg, params, eos, parse_list, usage_error):
     for v, a in zip(doc["speeds"], doc["weighted_rms"]):
         print(f"{v:8g} m/s  a_w {_num(a, '.4f')} m/s^2")
     lim = doc["speed_limit_m_s"]
-    print(f"ride-limiting speed: {_num(lim, '.3f').strip()} m/s" + (f" ({doc['note']})" if "note" in doc else ""))
+    print(f"ride-limiting speed: {_num(lim, '.3f')} m/s" + (f" ({doc['note']})" if "note" in doc else ""))
     return 0

@@ -222,12 +222,29 @@ class RideSettings:
         return np.maximum(self.min_steps_per_period, per_step).astype(np.int64)
 
 
+class PerSimulation:
+    """What a dataclass of per-simulation arrays with ``status`` and ``status_code`` fields has: its
+    length, the reason of each code and a selection of its entries (RideResult, the terrain's RoadRuns)."""
+
+    def __len__(self):
+        return len(self.status)
+
+    @property
+    def reason(self):
+        """Reason of each simulation (object array of str): the code's lower-case name, ``""`` when ok."""
+        return reasons(self.status_code)
+
+    def take(self, idx):
+        """The entries ``idx`` (int or bool array) as a new result of the same class."""
+        return type(self)(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
+
+
 RESULT_FIELDS = ("rms_acceleration", "peak_acceleration", "max_side_force", "travel_min",
                  "travel_max", "stop_penetration", "stop_force_peak")
 
 
 @dataclass
-class RideResult:
+class RideResult(PerSimulation):
     """Result of a batch of ride simulations (one entry per simulation).
 
     Numbers are NaN where ``status`` is ``"failed"``; ``status_code`` says why
@@ -275,18 +292,6 @@ class RideResult:
     settle_time: np.ndarray
     method: np.ndarray
     periodic_state: np.ndarray
-
-    def __len__(self):
-        return len(self.status)
-
-    @property
-    def reason(self):
-        """Reason of each simulation (object array of str): the code's lower-case name, ``""`` when ok."""
-        return reasons(self.status_code)
-
-    def take(self, idx):
-        """The entries ``idx`` (int or bool array) as a new RideResult."""
-        return RideResult(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
     def to_dict(self, i):
         """Entry i as a dict of plain Python values (with its ``reason``)."""

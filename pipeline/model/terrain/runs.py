@@ -10,19 +10,21 @@ seed (:func:`~.road.road_table`), runs the compiled kernel and returns a
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from ..parameters import ISUParameters
 from ..ride.cases import build_cases
 from ..ride.columns import C_AMP, C_OMEGA
-from ..ride.results import INVALID_DESIGN, OK, STATUS_MESSAGES, reasons
+from ..ride.results import INVALID_DESIGN, OK, STATUS_MESSAGES, PerSimulation
 from . import kernel as _k
 from .road import check_class, road_table
 from .weighting import MIN_RATE, wk_sos
 
 ROAD_MARGIN = 1.0  # Road [m] tabulated past the farthest point a run reaches.
+ROAD_CACHE = 16  # Road tables kept per process (~13 MB each at 1,050 m): a batch's roads are the next batch's.
 #: Starts of a run, at rest at t = 0: the static position on the road (x_s = z(0), w = 0; MODEL.md 9) or
 #: over level ground (x_s = 0, w = z(0)).
 STARTS = ("static", "level")
@@ -103,7 +105,7 @@ FIGURE_NAMES = ("rms_acceleration", "weighted_rms_acceleration", "vdv", "peak_ac
 
 
 @dataclass
-class RoadRuns:
+class RoadRuns(PerSimulation):
     """Runs on roads, one entry per run.
 
     Attributes
@@ -136,18 +138,6 @@ class RoadRuns:
     travel_max: np.ndarray
     stop_penetration: np.ndarray
     stop_time_share: np.ndarray
-
-    def __len__(self):
-        return len(self.status)
-
-    @property
-    def reason(self):
-        """The status code's name per run (``""`` when ok)."""
-        return reasons(self.status_code)
-
-    def take(self, idx):
-        """The entries ``idx`` as new RoadRuns."""
-        return RoadRuns(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
 
 def terrain_cases(L1, L3, Dz, Dd, n, temperature_C, params, eos="bb", law_table=True):
@@ -205,7 +195,7 @@ def run_cases(cases, speed, road_class, seed, settings: TerrainSettings = Terrai
     n_settle, n_window = settings.steps
     t_end = (n_settle + n_window + 1) * settings.step
     keys = sorted(set(zip(cls, sd)))
-    tabs = [road_table(c, s, v[(cls == c) & (sd == s)].max() * t_end + ROAD_MARGIN) for c, s in keys]
+    tabs = [_road_table(c, int(s), float(v[(cls == c) & (sd == s)].max() * t_end + ROAD_MARGIN)) for c, s in keys]
     roads = np.zeros((len(tabs), max(len(t.values) for t in tabs), 3))
     for r, t in enumerate(tabs):
         roads[r, :len(t.values)] = t.values
@@ -216,6 +206,12 @@ def run_cases(cases, speed, road_class, seed, settings: TerrainSettings = Terrai
     kern.run(cases.P, cases.tables, roads, road_of, v, tabs[0].spacing, settings.step, int(settings.samples_per_step),
              n_settle, n_window, wk_sos(settings.sample_rate), settings.start == "level", fig, status)
     return _runs(fig, status, cases.message)
+
+
+@lru_cache(maxsize=ROAD_CACHE)
+def _road_table(road_class, seed, length):
+    """:func:`~.road.road_table`, kept: building one costs about 0.1 s, a tenth of a batch's runs' time."""
+    return road_table(road_class, seed, length)
 
 
 def _runs(fig, status, design_message):
