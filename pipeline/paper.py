@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .model.parameters import BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN  # Table A1, Table 1
+from .model.parameters import PAPER_OPTIMUM_DESIGN  # Table 1
 
 CITATION = ("Sun, D.; Chang, M.; Kim, J. Robust Bi-Objective Optimization and Dynamic Modeling of Hydropneumatic "
             "Suspension Unit Considering Real Gas Effects. Appl. Sci. 2025, 15, 6789.")
@@ -95,7 +95,6 @@ IMPROVEMENT = {  # change (optimum - baseline) / baseline, a reduction negative
 BASELINE_L2 = Reported(0.12991, "m", "MODEL.md section 8: the equilibrium formula on Table A1's baseline")
 FIG12_AMPLITUDE_REPRODUCING = Reported(0.2, "m", "MODEL.md section 7: the amplitude that reproduces Fig. 12's RMS")
 
-BASELINE = BASELINE_DESIGN  # Table A1's initial design, for the reader of this module
 
 
 def rms_rise_percent() -> float:

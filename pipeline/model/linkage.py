@@ -30,13 +30,6 @@ def side_force_tan3(F_P, tan3, mu):
 
 
 @register_jitable
-def side_and_wheel_force(F_P, G, tan3, mu):
-    """(:func:`side_force_tan3`, :func:`wheel_force_tan3`) of F_P [N] with one division (Eqs. 19-20, 30, 33)."""
-    inv = 1.0 / (1.0 + mu * tan3)
-    return F_P * tan3 * inv, F_P * G * inv
-
-
-@register_jitable
 def rod_force(F_P, theta3, mu):
     """Connecting-rod force F_con [N] (Eq. 21)."""
     t = np.tan(theta3)

@@ -1,4 +1,4 @@
-"""Stage 3: metamodels of the responses, chosen by validation (paper Section 4.3).
+"""The fit stage: metamodels of the responses, chosen by validation (paper Section 4.3).
 
 For each response (``fit.responses``, by default every entry of
 :data:`pipeline.model.study.RESPONSES`: f1, f2, max_rms) every candidate of
@@ -391,8 +391,6 @@ def fit_metamodels(responses: pd.DataFrame, section, ctx) -> FitOutput:
     pred = pd.concat(predictions, ignore_index=True)[PREDICTION_COLUMNS]
     return FitOutput(validation=val, predictions=pred, models=models, selection=selection)
 
-
-fit = fit_metamodels  # the stage's computation under its former name
 
 
 def refit(models, responses: pd.DataFrame, section, ctx, hyperparameters="warm") -> FitOutput:

@@ -1,4 +1,4 @@
-"""Stage 6: NSGA-II on the metamodels, a compromise point, a local polish.
+"""The optimize stage: NSGA-II on the metamodels, a compromise point, a local polish.
 
 The problem (paper Section 4.4): minimise the predicted objectives
 (:data:`pipeline.model.study.OBJECTIVES`: f1, f2) over the

@@ -1,4 +1,4 @@
-"""Stage 1: Latin-hypercube sample of the design space (paper Section 4.2).
+"""The sample stage: Latin-hypercube sample of the design space (paper Section 4.2).
 
 Continuous variables (L1, L3, Dz, Dd) are scaled from the hypercube to their
 bounds; the integer n takes the hypercube column in equal strata, one per

@@ -1,4 +1,4 @@
-"""Stage 4: Sobol' sensitivity of the responses on the selected metamodels (paper Section 4.4, Fig. 13).
+"""The sensitivity stage: Sobol' sensitivity of the responses on the selected metamodels (paper Section 4.4, Fig. 13).
 
 The metamodels are the final ones, after the refine stage's infill
 (``metamodels``, not ``metamodels_initial``): the indices describe the

@@ -1,4 +1,4 @@
-"""Stage 2: the full model over every sample x condition, in parallel (joblib).
+"""The simulate stage: the full model over every sample x condition, in parallel (joblib).
 
 Samples are cut into fixed batches of ``batch_size`` designs (by sample id);
 each batch is one worker call of the compiled batch simulator and is stored as

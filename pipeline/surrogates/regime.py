@@ -312,7 +312,7 @@ class _RegimeBase(Surrogate):
 class RegimeGPSurrogate(_RegimeBase):
     """A classifier of the design-level stop regime (``regime`` given to ``fit``) and a ``gp`` per regime.
 
-    ``predict`` is the probability-weighted mixture of the two; with no
+    ``predict`` reads the two by ``regime_reading`` (the likelier one by default); with no
     labels or a regime of fewer than :data:`REGIME_MIN_DESIGNS` designs, one
     ``gp`` on all designs (``info["regimes"] = 1``).
     """
@@ -323,7 +323,7 @@ class RegimeGPSurrogate(_RegimeBase):
         labels = None if regime is None else np.asarray(regime, dtype=bool).ravel()
         self._part, shared = _fit_regime_model(X, y, labels, self.lower, self.upper, self.seed, self.log_response,
                                                self._start, self._mode)
-        self.info = {**self._part.describe(), "mixture": "probability-weighted", "shared_fit": shared}
+        self.info = {**self._part.describe(), "reading": self.regime_reading, "shared_fit": shared}
 
     def hyperparameters(self):
         return self._part.hyperparameters() if self._fitted else None
@@ -383,7 +383,7 @@ class ComposedSurrogate(_RegimeBase):
             self._sources.append(source)
             shared.append(hit)
         self.info = {"response": self.composition.response, "quantity": self.composition.quantity,
-                     "mixture": "probability-weighted per condition", "shared_fit": all(shared),
+                     "reading": f"{self.regime_reading}, per condition", "shared_fit": all(shared),
                      "conditions": {lab: {**p.describe(), "hyperparameters_of": lab if src is None else self.labels[src]}
                                     for lab, p, src in zip(self.labels, self._parts, self._sources)}}
 
