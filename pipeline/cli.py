@@ -24,7 +24,7 @@ import sys
 from . import graph
 from .config import ConfigError, load_config, parse_config
 from .jsonable import jsonable
-from .model.parameters import CHARGE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES
+from .model.parameters import CHARGE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES, temperature_problem
 from .model.study import ORBIT_CHOICES
 
 EXIT_USAGE = 2
@@ -51,6 +51,8 @@ def parse_design(text: str) -> dict:
         key, value = (s.strip() for s in item.split("=", 1))
         if key not in DESIGN_VARIABLES:
             raise UsageError(f"--design: unknown key {key!r}; allowed: {', '.join(DESIGN_VARIABLES)}")
+        if key in out:
+            raise UsageError(f"--design: {key} is given twice ({key}={out[key]:g} and {key}={value}); give it once")
         num = _number(f"--design: {key}={value!r}", value)
         if key == "n":
             if num != int(num) or num < 1:
@@ -76,14 +78,16 @@ def _number(label, text):
     return v
 
 
-def parse_list(name, text, positive=False, above=None):
+def parse_list(name, text, positive=False, check=None):
+    """Comma-separated finite numbers; ``check(v)`` returns why a value is not allowed (or None)."""
     values = []
     for item in filter(None, (s.strip() for s in str(text).split(","))):
         v = _number(f"--{name}: {item!r}", item)
         if positive and not v > 0:
             raise UsageError(f"--{name}: {item!r}: must be > 0")
-        if above is not None and not v > above:
-            raise UsageError(f"--{name}: {item!r}: must be above {above:g}")
+        why = check(v) if check is not None else None
+        if why:
+            raise UsageError(f"--{name}: {item!r}: {why}")
         values.append(v)
     if not values:
         raise UsageError(f"--{name}: no value given")
@@ -152,7 +156,7 @@ def cmd_evaluate(args):
 
     design, cfg, params, eos = _model_inputs(args)
     st = cfg.study
-    temps = parse_list("temperature", args.temperature, above=-273.15) if args.temperature is not None else None
+    temps = parse_list("temperature", args.temperature, check=temperature_problem) if args.temperature is not None else None
     freqs = parse_list("frequency", args.frequency, positive=True) if args.frequency is not None else None
     amp = parse_list("amplitude", args.amplitude, positive=True)[0] if args.amplitude is not None else None
     full_study = args.temperature is None and args.frequency is None
@@ -225,7 +229,7 @@ def cmd_curves(args):
     from .model.characteristics import static_curves
 
     design, cfg, params, eos = _model_inputs(args)
-    T = parse_list("temperature", args.temperature, above=-273.15)[0]
+    T = parse_list("temperature", args.temperature, check=temperature_problem)[0]
     w = np.array(parse_list("points", args.points)) if args.points is not None else None
     c = static_curves(design, T, params, w=w, eos=eos)
     doc = jsonable({k: c[k] for k in ("w", "piston_travel", "rod_angle", "motion_ratio", "gas_pressure",

@@ -18,12 +18,11 @@ import math
 from pathlib import Path
 from typing import Literal, Optional
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from . import graph
+from . import graph, yamlio
 from .model.parameters import (CHARGE_CHOICES, CHECK_VALVE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES,
-                               KELVIN_OFFSET, ISUParameters)
+                               ISUParameters, temperature_problem)
 from .model.ride import RideSettings
 from .model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, StudySettings
 from .surrogates import DEFAULT_CANDIDATES, METAMODELS, REFIT_MODES, REGIME_READINGS
@@ -56,10 +55,11 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def _above_absolute_zero(temperatures_C):
+def _in_model_range(temperatures_C):
     for T in temperatures_C:
-        if not T > -KELVIN_OFFSET:
-            raise ValueError(f"temperature {T}: must be above {-KELVIN_OFFSET:g} degC")
+        why = temperature_problem(T)
+        if why:
+            raise ValueError(f"temperature {T}: {why}")
     return temperatures_C
 
 
@@ -161,8 +161,8 @@ class StudySection(_Section):
 
     @field_validator("temperatures_C")
     @classmethod
-    def _above_zero_K(cls, v):
-        return _above_absolute_zero(v)
+    def _model_temperatures(cls, v):
+        return _in_model_range(v)
 
     @model_validator(mode="after")
     def _l2_order(self):
@@ -363,8 +363,8 @@ class TrajectoriesSection(_Section):
 
     @field_validator("temperatures_C")
     @classmethod
-    def _above_zero_K(cls, v):
-        return _above_absolute_zero(v)
+    def _model_temperatures(cls, v):
+        return _in_model_range(v)
 
 
 class AuditSection(_Section):
@@ -472,7 +472,10 @@ def apply_overrides(raw: dict, overrides) -> dict:
             node = node.setdefault(p, {})
             if not isinstance(node, dict):
                 raise ConfigError(f"--set {item!r}: {p!r} is not a section")
-        node[parts[-1]] = yaml.safe_load(value)
+        try:
+            node[parts[-1]] = yamlio.load(value)
+        except yamlio.YAMLInputError as e:
+            raise ConfigError(f"--set {item!r}: the value is not valid YAML ({e})") from None
     return raw
 
 
@@ -495,9 +498,9 @@ def load_config(path, overrides=()) -> Config:
     if not path.is_file():
         raise ConfigError(f"config error: file {str(path)!r} not found")
     try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise ConfigError(f"config error: {path} is not valid YAML: {str(e).splitlines()[0]}") from None
+        raw = yamlio.load(path.read_text())
+    except yamlio.YAMLInputError as e:
+        raise ConfigError(f"config error: {path} is not valid YAML: {e}") from None
     if raw is None or raw == {}:  # a truncated file must not run the paper study on the defaults
         raise ConfigError(f"config error: {path} is empty; a config that wants the built-in defaults says so "
                           "with at least `run: {name: ...}`")

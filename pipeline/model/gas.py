@@ -21,7 +21,7 @@ import numpy as np
 from numba.extending import register_jitable
 from scipy.optimize import brentq
 
-from .parameters import CHARGE_CHOICES, EOS_CHOICES, KELVIN_OFFSET
+from .parameters import CHARGE_CHOICES, EOS_CHOICES, KELVIN_OFFSET, temperature_problem
 
 KPA = 1e3  # Pa per kPa: the Beattie-Bridgeman constants are in kPa units.
 MOL_PER_KMOL = 1e3  # CoolProp works in mol, the paper in kmol.
@@ -169,9 +169,10 @@ def gas_charge(eos, charge, T0_C, params):
         raise ValueError(f"eos={eos!r}: allowed {', '.join(EOS_CHOICES)}")
     if charge not in CHARGE_CHOICES:
         raise ValueError(f"charge={charge!r}: allowed {', '.join(CHARGE_CHOICES)}")
+    why = temperature_problem(T0_C)
+    if why:
+        raise ValueError(f"temperature {T0_C} degC: {why}")
     T = T0_C + KELVIN_OFFSET
-    if not T > 0:
-        raise ValueError(f"temperature {T0_C} degC: must be above absolute zero")
     T_c = params.T_charge_C + KELVIN_OFFSET
     T_fill = T if charge == "recharged" else T_c
     n_kmol = params.V_ni / molar_volume(params.P_ni, T_fill, eos, params)

@@ -38,6 +38,23 @@ CHECK_VALVE_CHOICES = ("compression", "rebound")
 
 KELVIN_OFFSET = 273.15  # 0 degC in K.
 
+#: Gas temperatures the model accepts [degC]. Below about -170 degC the Beattie-Bridgeman law has no
+#: root at the charge pressure (145 bar) near the ideal gas, and from -50 degC down its pressure at a
+#: third of the static volume reads a third or more below nitrogen's reference equation of state
+#: (-34 % at -50, -80 % at -100 degC; -10 % at 20 degC); the static states agree within 1 % from -80 to
+#: 1000 degC. Above 300 degC the oil (its density and discharge coefficients are fixed) is past any
+#: hydraulic oil's range. One range for every equation of state, so a study can switch them freely.
+TEMPERATURE_RANGE_C = (-50.0, 300.0)
+
+
+def temperature_problem(T_C) -> str | None:
+    """Why ``T_C`` [degC] is outside :data:`TEMPERATURE_RANGE_C` (None when it is inside)."""
+    lo, hi = TEMPERATURE_RANGE_C
+    if isinstance(T_C, (int, float)) and math.isfinite(T_C) and lo <= T_C <= hi:
+        return None
+    return (f"outside the model's range {lo:g} to {hi:g} degC (where its Beattie-Bridgeman nitrogen and its "
+            "oil's fixed properties hold)")
+
 
 @dataclass(frozen=True)
 class ISUParameters:
@@ -136,8 +153,9 @@ class ISUParameters:
         for name in ("mu", "c_stop"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"parameter {name}={getattr(self, name)!r}: must be >= 0")
-        if self.T_charge_C <= -KELVIN_OFFSET:
-            raise ValueError(f"parameter T_charge_C={self.T_charge_C!r}: must be above absolute zero")
+        why = temperature_problem(self.T_charge_C)
+        if why:
+            raise ValueError(f"parameter T_charge_C={self.T_charge_C!r}: {why}")
         if self.charge not in CHARGE_CHOICES:
             raise ValueError(f"parameter charge={self.charge!r}: allowed {', '.join(CHARGE_CHOICES)}")
         if self.check_valve not in CHECK_VALVE_CHOICES:

@@ -266,8 +266,8 @@ def test_unknown_charge_raises_naming_it():
         gas.gas_charge("bb", "hot", 20.0, P)
 
 
-def test_temperature_below_absolute_zero_raises():
-    with pytest.raises(ValueError, match="absolute zero"):
+def test_temperature_outside_the_models_range_raises():
+    with pytest.raises(ValueError, match="outside the model.s range -50 to 300 degC"):
         gas.gas_charge("bb", "recharged", -300.0, P)
 
 
