@@ -79,13 +79,20 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
     m = L1.size
     status = np.full(m, "ok", dtype=object)
     message = np.full(m, "", dtype=object)
-    bad_dims = ~((Dz > 0) & (Dd > 0) & (n >= 1) & (L3 > 0) & (f > 0) & (A > 0))
-    geom = Geometry(L1, L3, params)
+    finite = np.isfinite(np.column_stack([L1, L3, Dz, Dd, n, f, A])).all(axis=1)
+    bad_dims = ~(finite & (Dz > 0) & (Dd > 0) & (n >= 1) & (L3 > 0) & (f > 0) & (A > 0))
+    geom = Geometry(np.where(finite, L1, 1.0), np.where(finite, L3, 1.0), params)  # a non-finite row fails anyway
     too_short = ~geom.valid
-    status[too_short | bad_dims] = "failed"
+    # The n orifices and the check valve pass through the main piston: their bores must fit in its area.
+    bores = np.where(bad_dims, 0.0, 0.25 * np.pi * (n * Dz ** 2 + Dd ** 2))
+    too_wide = ~bad_dims & ~too_short & ~(bores < params.A_o)
+    status[too_short | bad_dims | too_wide] = "failed"
     message[too_short] = (f"the arm cannot reach static and full jounce: L1 must exceed "
                           f"max(-x_static, L_JA + x_static) = {max(-params.x_static, params.L_JA + params.x_static):.4g} m")
-    message[bad_dims & ~too_short] = "non-positive dimension, orifice count, frequency or amplitude"
+    message[bad_dims & ~too_short] = "non-finite or non-positive dimension, orifice count, frequency or amplitude"
+    for k in np.flatnonzero(too_wide):
+        message[k] = (f"the orifices do not fit the piston: n pi Dz^2/4 + pi Dd^2/4 = {bores[k]:.4g} m^2 must be "
+                      f"below the piston area A_o = {params.A_o:.4g} m^2")
 
     P = np.zeros((m, N_COLS))
     P[:, C_L1] = np.where(geom.valid, L1, 1.0)
@@ -102,8 +109,8 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
     P[:, C_GAMMA] = params.gamma
     P[:, C_A0], P[:, C_B0], P[:, C_A], P[:, C_B], P[:, C_C], P[:, C_R] = (
         params.A0, params.B0, params.a, params.b, params.c, params.R)
-    c_comp, c_reb = _damper.damper_coefficients(np.where(Dz > 0, Dz, 1.0), np.where(Dd > 0, Dd, 1.0),
-                                                np.maximum(n, 1.0), params)
+    c_comp, c_reb = _damper.damper_coefficients(np.where(bad_dims, 1.0, Dz), np.where(bad_dims, 1.0, Dd),
+                                                np.where(bad_dims, 1.0, n), params)
     P[:, C_CCOMP] = c_comp
     P[:, C_CREB] = c_reb
     P[:, C_MU] = params.mu
