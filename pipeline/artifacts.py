@@ -39,7 +39,11 @@ import pandas as pd
 import yaml
 
 from . import graph
+from . import manifest as _manifest
 from .jsonable import jsonable
+from .manifest import TMP_SUFFIX, ArtifactError, rerun
+
+__all__ = ["ArtifactError", "RunFolder", "BatchStore", "RoundStores", "atomic_path", "is_models"]
 
 PACKAGES = ("isu-pipeline", "numpy", "scipy", "scikit-learn", "smt", "pymoo", "pandas", "pyarrow", "joblib",
             "numba", "CoolProp", "matplotlib")
@@ -55,10 +59,6 @@ def is_models(name: str) -> bool:
     return name == "metamodels" or name.startswith("metamodels_")
 
 
-class ArtifactError(RuntimeError):
-    """A missing, corrupted or stale artifact (the message says which stage to rerun)."""
-
-
 def package_versions() -> dict:
     out = {"python": platform.python_version()}
     for name in PACKAGES:
@@ -69,14 +69,25 @@ def package_versions() -> dict:
     return out
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+#: Mode of every file written: what ``open()`` would give under the user's umask (mkstemp gives 0600).
+FILE_MODE = 0o666 & ~_umask()
+
+
 @contextmanager
 def atomic_path(path: Path):
-    """Yield a temporary path next to ``path``; rename it into place on success."""
+    """Yield a temporary path next to ``path``; rename it into place on success (mode :data:`FILE_MODE`)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TMP_SUFFIX, dir=path.parent)
     os.close(fd)
     try:
         yield Path(tmp)
+        os.chmod(tmp, FILE_MODE)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
@@ -97,15 +108,12 @@ class RunFolder:
         return self.path / "manifest.json"
 
     def manifest(self) -> dict:
-        if not self.manifest_path.exists():
-            return {"artifacts": {}, "timings": {}}
-        try:
-            return json.loads(self.manifest_path.read_text())
-        except json.JSONDecodeError:
-            raise ArtifactError(f"{self.manifest_path} is corrupted; rerun the study (`make all`)") from None
+        """The manifest (:mod:`pipeline.manifest`), validated; ArtifactError with the remedy when damaged."""
+        return _manifest.read(self.manifest_path)
 
     def _update_manifest(self, fn):
         with _flock(self.path / LOCK_DIR / "manifest.lock"):
+            remove_temporary(self.path, _manifest.MANIFEST_FILE)  # left by a writer killed mid-write
             m = self.manifest()
             fn(m)
             m["versions"] = package_versions()
@@ -121,13 +129,20 @@ class RunFolder:
                 f"in {self.path}")):
             yield
 
-    def register(self, name: str, stage: str):
+    def register(self, name: str, stage: str, inputs=None):
+        """Record ``name`` as written by ``stage``: its lineage, its files' digests and ``inputs`` (input
+        artifact -> :meth:`content` when the stage read it)."""
         lineage = self.config.lineage_hash(stage)
+        files = _manifest.artifact_files(self.path, name)
 
         def fn(m):
-            m["artifacts"][name] = {"stage": stage, "lineage": lineage,
+            m["artifacts"][name] = {"stage": stage, "lineage": lineage, "files": files, "inputs": dict(inputs or {}),
                                     "written": time.strftime("%Y-%m-%dT%H:%M:%S")}
         self._update_manifest(fn)
+
+    def content(self, name: str) -> str:
+        """Digest of the files of ``name`` as they are now (what :meth:`register` records of an input)."""
+        return _manifest.content_digest(_manifest.artifact_files(self.path, name))
 
     def record_timing(self, stage: str, seconds: float):
         def fn(m):
@@ -135,8 +150,10 @@ class RunFolder:
         self._update_manifest(fn)
 
     def write_config(self):
-        with atomic_path(self.path / "config.yaml") as tmp:
-            tmp.write_text(yaml.safe_dump(self.config.model_dump(mode="json"), sort_keys=False))
+        with _flock(self.path / LOCK_DIR / "manifest.lock"):
+            remove_temporary(self.path, "config.yaml")
+            with atomic_path(self.path / "config.yaml") as tmp:
+                tmp.write_text(yaml.safe_dump(self.config.model_dump(mode="json"), sort_keys=False))
 
     # -- checks -----------------------------------------------------------
     def check(self, name: str):
@@ -151,19 +168,34 @@ class RunFolder:
             raise ArtifactError(f"{path} is missing: run `make {stage} CONFIG=...` (or `isu {stage}`) first")
         entry = self.manifest()["artifacts"].get(name)
         if entry is None:
-            raise ArtifactError(f"{path} is not in the run's manifest: rerun `make {stage}`")
+            raise ArtifactError(f"{path} is not in the run's manifest: {rerun(stage)}")
         expected = self.config.lineage_hash(entry["stage"])
         if entry["lineage"] != expected:
             raise ArtifactError(f"{path} was made under a different config or code (the settings or the code it "
                                 f"depends on changed): rerun `make {entry['stage']}` with this config")
         return path
 
+    def changes(self, name: str) -> list[str]:
+        """What changed in the files of ``name`` since its stage wrote them (empty: nothing, or no record)."""
+        entry = self.manifest()["artifacts"].get(name)
+        return _manifest.changed_files(self.path, entry) if entry else []
+
     def is_current(self, name: str) -> bool:
+        """True when ``name`` passes :meth:`check` and its files are the ones its stage wrote (a damaged
+        manifest raises: it is no reason to recompute anything)."""
+        self.manifest()
         try:
             self.check(name)
-            return True
         except ArtifactError:
             return False
+        return not self.changes(name)
+
+    def damaged(self, name: str, what: str) -> ArtifactError:
+        """The error of an artifact that cannot be read: the file, what is wrong, the remedy."""
+        stage = PRODUCER.get(name, "the producing stage")
+        changed = self.changes(name)
+        since = f"; {changed[0]}" if changed else ""
+        return ArtifactError(f"{self.path / name} is {what}{since}: {rerun(stage)}")
 
     # -- any artifact, by name -------------------------------------------------
     def read(self, name: str):
@@ -176,25 +208,25 @@ class RunFolder:
             return self.read_models(name)
         raise ArtifactError(f"{name}: a folder of files is an output only; no stage can read it")
 
-    def write(self, name: str, value, stage: str):
-        """Write and register the output ``name`` of ``stage``, by its name's form."""
+    def write(self, name: str, value, stage: str, inputs=None):
+        """Write and register the output ``name`` of ``stage``, by its name's form (``inputs``: :meth:`register`)."""
         if name.endswith((".parquet", ".csv")):
-            return self.write_table(name, value, stage)
+            return self.write_table(name, value, stage, inputs)
         if name.endswith(".json"):
-            return self.write_json(name, value, stage)
+            return self.write_json(name, value, stage, inputs)
         if is_models(name):
-            return self.write_models(name, value, stage)
-        return self.write_files(name, value, stage)
+            return self.write_models(name, value, stage, inputs)
+        return self.write_files(name, value, stage, inputs)
 
     # -- tables -----------------------------------------------------------
-    def write_table(self, name: str, df: pd.DataFrame, stage: str):
+    def write_table(self, name: str, df: pd.DataFrame, stage: str, inputs=None):
         path = self.path / name
         with atomic_path(path) as tmp:
             if name.endswith(".parquet"):
                 df.to_parquet(tmp, index=False)
             else:
                 df.to_csv(tmp, index=False)
-        self.register(name, stage)
+        self.register(name, stage, inputs)
         return path
 
     def read_table(self, name: str, columns=None) -> pd.DataFrame:
@@ -203,29 +235,29 @@ class RunFolder:
         try:
             df = pd.read_parquet(path) if name.endswith(".parquet") else pd.read_csv(path)
         except Exception as e:  # pyarrow / pandas raise many types on a damaged file
-            raise ArtifactError(f"{path} is corrupted or truncated ({type(e).__name__}): rerun `make {stage}`") from None
+            raise self.damaged(name, f"corrupted or truncated ({type(e).__name__})") from None
         if columns:
             missing = [c for c in columns if c not in df.columns]
             if missing:
-                raise ArtifactError(f"{path} lacks columns {missing}: rerun `make {stage}`")
+                raise ArtifactError(f"{path} lacks columns {missing}: {rerun(stage)}")
         return df
 
-    def write_json(self, name: str, obj, stage: str):
+    def write_json(self, name: str, obj, stage: str, inputs=None):
         path = self.path / name
         with atomic_path(path) as tmp:
             tmp.write_text(json.dumps(jsonable(obj), indent=2))
-        self.register(name, stage)
+        self.register(name, stage, inputs)
         return path
 
     def read_json(self, name: str):
         path = self.check(name)
         try:
             return json.loads(path.read_text())
-        except json.JSONDecodeError:
-            raise ArtifactError(f"{path} is corrupted: rerun `make {PRODUCER.get(name, 'the producing stage')}`") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise self.damaged(name, f"corrupted ({type(e).__name__})") from None
 
     # -- folders: metamodels, report ---------------------------------------
-    def write_models(self, name: str, models: dict, stage: str):
+    def write_models(self, name: str, models: dict, stage: str, inputs=None):
         """A folder of fitted models: ``<response>.joblib`` each and ``selection.json``.
 
         ``selection.json`` holds ``models.selection`` when the mapping has one
@@ -238,7 +270,7 @@ class RunFolder:
             r: {"model": getattr(m, "name", type(m).__name__)} for r, m in models.items()}
         with atomic_path(self.path / name / SELECTION_FILE) as tmp:
             tmp.write_text(json.dumps(jsonable(selection), indent=2))
-        self.register(name, stage)
+        self.register(name, stage, inputs)
         return self.path / name
 
     def read_models(self, name: str) -> dict:
@@ -247,11 +279,13 @@ class RunFolder:
         path = self.path / name / SELECTION_FILE
         try:
             selection = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError):
-            raise ArtifactError(f"{path} is missing or corrupted: rerun `make {PRODUCER.get(name, 'fit')}`") from None
-        return {r: self.read_object(f"{name}/{r}.joblib", stage=PRODUCER.get(name, "fit")) for r in selection}
+            if not isinstance(selection, dict):
+                raise TypeError(f"a {type(selection).__name__}, not a mapping")
+        except (OSError, ValueError, TypeError) as e:
+            raise self.damaged(name, f"unreadable: {path.name} {e}") from None
+        return {r: self.read_object(name, f"{name}/{r}.joblib") for r in selection}
 
-    def write_files(self, name: str, files: dict, stage: str):
+    def write_files(self, name: str, files: dict, stage: str, inputs=None):
         """A folder of files: file name -> bytes, str (UTF-8 text) or DataFrame (CSV)."""
         folder = self.subdir(name)
         for fname, content in files.items():
@@ -265,7 +299,7 @@ class RunFolder:
                 else:
                     raise TypeError(f"{name}/{fname}: cannot write a {type(content).__name__} "
                                     "(bytes, str or DataFrame)")
-        self.register(name, stage)
+        self.register(name, stage, inputs)
         return folder
 
     def write_object(self, name: str, obj):
@@ -277,14 +311,15 @@ class RunFolder:
             joblib.dump(obj, tmp)
         return path
 
-    def read_object(self, name: str, stage: str = "fit"):
+    def read_object(self, artifact: str, name: str):
+        """Unpickle the file ``name`` of the folder artifact ``artifact`` (written by :meth:`write_object`)."""
         import joblib
 
         path = self.path / name
         try:
             return joblib.load(path)
         except Exception as e:
-            raise ArtifactError(f"{path} cannot be read ({type(e).__name__}): rerun `make {stage}`") from None
+            raise self.damaged(artifact, f"unreadable: {name} ({type(e).__name__})") from None
 
     def subdir(self, name: str) -> Path:
         p = self.path / name
@@ -317,80 +352,11 @@ def _flock(path: Path, on_wait=None):
         os.close(fd)  # releases the lock
 
 
-class BatchStore:
-    """Checkpoints of the simulate stage: one pair of Parquet files per finished batch.
-
-    Batches live under ``<root>/<lineage>-b<batch_size>/`` (``root``
-    ``simulate_batches``; the refine stage's rounds: :class:`RoundStores`); a
-    change of config (lineage) or batch size starts a fresh folder, so a resume
-    never mixes batches of two configs. ``stage`` is named in error messages.
-    """
-
-    def __init__(self, folder: RunFolder, lineage: str, batch_size: int, root: str = "simulate_batches",
-                 stage: str = "simulate"):
-        root = folder.path / root
-        self.stage = stage
-        self.dir = root / f"{lineage}-b{batch_size}"
-        self.dir.mkdir(parents=True, exist_ok=True)
-        for other in root.iterdir():
-            if other.is_dir() and other != self.dir:
-                import shutil
-
-                shutil.rmtree(other, ignore_errors=True)
-
-    def _paths(self, b):
-        return self.dir / f"sims_{b:05d}.parquet", self.dir / f"resp_{b:05d}.parquet"
-
-    def done(self) -> set:
-        # The responses file is written last: a batch is done when it exists.
-        return {int(p.stem.split("_")[1]) for p in self.dir.glob("resp_*.parquet")}
-
-    def save(self, b, sims: pd.DataFrame, resp: pd.DataFrame):
-        ps, pr = self._paths(b)
-        with atomic_path(ps) as tmp:
-            sims.to_parquet(tmp, index=False)
-        with atomic_path(pr) as tmp:
-            resp.to_parquet(tmp, index=False)
-
-    def load(self, batch_ids):
-        sims, resp = [], []
-        for b in batch_ids:
-            ps, pr = self._paths(b)
-            try:
-                sims.append(pd.read_parquet(ps))
-                resp.append(pd.read_parquet(pr))
-            except Exception as e:
-                for p in (ps, pr):
-                    p.unlink(missing_ok=True)
-                raise ArtifactError(f"checkpoint batch {b} in {self.dir} was damaged ({type(e).__name__}) and "
-                                    f"has been removed: rerun `make {self.stage}` to recompute it") from None
-        return pd.concat(sims, ignore_index=True), pd.concat(resp, ignore_index=True)
+def remove_temporary(folder: Path, name: str = "*"):
+    """Remove the temporary files of unfinished atomic writes of ``name`` in ``folder`` (a writer killed
+    mid-write leaves its ``.<name>.<random>.tmp``); call it only while no one else writes ``name`` there."""
+    for p in folder.glob(f".{name}.*{TMP_SUFFIX}"):
+        p.unlink(missing_ok=True)
 
 
-class RoundStores:
-    """Checkpoints of the refine stage: a :class:`BatchStore` per round.
-
-    Round k's batches live under
-    ``refine_batches/<lineage>/round_<k>/<plan>-b<batch_size>/``, ``plan`` a
-    digest of the designs the round simulates: a rerun after an interrupt plans
-    the same designs (the stage is deterministic) and resumes them, another plan
-    starts afresh (its round's other folders are removed). The folders of other
-    lineages are removed when the stage starts.
-    """
-
-    ROOT = "refine_batches"
-
-    def __init__(self, folder: RunFolder, lineage: str):
-        import shutil
-
-        self.folder, self.lineage = folder, lineage
-        root = folder.path / self.ROOT
-        (root / lineage).mkdir(parents=True, exist_ok=True)
-        for other in root.iterdir():
-            if other.is_dir() and other.name != lineage:
-                shutil.rmtree(other, ignore_errors=True)
-
-    def round(self, k: int, plan: str, batch_size: int) -> BatchStore:
-        """The store of round ``k`` (from 1) for the designs digested as ``plan``."""
-        return BatchStore(self.folder, plan, batch_size, root=f"{self.ROOT}/{self.lineage}/round_{k:03d}",
-                          stage="refine")
+from .checkpoints import BatchStore, RoundStores  # noqa: E402  (re-exported: the runner's resources)

@@ -105,7 +105,7 @@ GRAPH: tuple[Node, ...] = (
     Node("simulate", "pipeline.stages.simulate:run",
          inputs=("samples.parquet",), outputs=("simulations.parquet", "responses.parquet"),
          params=("model", "study", "simulate.max_failed_share"),  # n_jobs, batch_size: same results
-         code=("stages/simulate.py", _MODEL_CODE), resources=("store",)),
+         code=("stages/simulate.py", "workers.py", _MODEL_CODE), resources=("store",)),
     Node("fit", "pipeline.stages.fit:run",
          inputs=("responses.parquet",), outputs=("validation.csv", "predictions.csv", "metamodels_initial"),
          params=("fit",), code=("stages/fit.py", "surrogates/*.py", "jsonable.py")),
@@ -135,7 +135,7 @@ GRAPH: tuple[Node, ...] = (
          inputs=(), outputs=("audit_front.csv", "audit.json"),
          params=("model", "study", "design_space", "audit.pop_size", "audit.n_gen", "audit.seed",
                  "audit.reference_factor", "audit.reference_point"),  # n_jobs, batch_size: same results
-         code=("stages/audit.py", "stages/optimize.py", "stages/simulate.py", "jsonable.py", _MODEL_CODE),
+         code=("stages/audit.py", "stages/optimize.py", "stages/simulate.py", "workers.py", "jsonable.py", _MODEL_CODE),
          resources=("store",), on_demand=True),
     Node("report", "pipeline.stages.report:run",
          inputs=("samples.parquet", "simulations.parquet", "responses.parquet", "validation.csv",

@@ -8,7 +8,7 @@ import importlib
 import time
 
 from . import graph
-from .artifacts import BatchStore, RoundStores, RunFolder
+from .artifacts import BatchStore, RoundStores, RunFolder, remove_temporary
 from .config import STAGES, Config, ModelContext
 from .stages import StageError
 
@@ -38,11 +38,13 @@ def stage_function(node: graph.Node):
     return func
 
 
-def call_stage(node: graph.Node, cfg: Config, folder: RunFolder, ctx: ModelContext) -> dict:
+def call_stage(node: graph.Node, cfg: Config, folder: RunFolder, ctx: ModelContext, read=None) -> dict:
     """Read the inputs of ``node`` (its optional ones when they are current), run its function, check it
-    returned exactly its outputs."""
-    inputs = {name: folder.read(name) for name in node.inputs}
-    inputs.update({name: folder.read(name) for name in node.optional if folder.is_current(name)})
+    returned exactly its outputs. ``read`` (a dict) receives the content digest of each input read."""
+    names = [*node.inputs, *(name for name in node.optional if folder.is_current(name))]
+    inputs = {name: folder.read(name) for name in names}
+    if read is not None:
+        read.update({name: folder.content(name) for name in names})
     resources = {kind: _resource(kind, node, cfg, folder) for kind in node.resources}
     out = stage_function(node)(inputs, getattr(cfg, node.section_name), ctx, **resources)
     missing = [name for name in node.outputs if name not in out]
@@ -68,12 +70,17 @@ def run_stage(stage: str, cfg: Config, log=print, skip_current=False):
             log(f"[{cfg.run.name}] {stage}: up to date, skipped")
             return folder
         folder.write_config()
+        for name in node.outputs:  # unfinished writes of a killed run of this stage
+            remove_temporary(folder.path, name)
+            if (folder.path / name).is_dir():
+                remove_temporary(folder.path / name)
         ctx = ModelContext(cfg)
         t0 = time.perf_counter()
         log(f"[{cfg.run.name}] {stage} ...")
-        out = call_stage(node, cfg, folder, ctx)
+        read = {}
+        out = call_stage(node, cfg, folder, ctx, read=read)
         for name in node.outputs:
-            folder.write(name, out[name], stage)
+            folder.write(name, out[name], stage, inputs=read)
         dt = time.perf_counter() - t0
         folder.record_timing(stage, dt)
     log(f"[{cfg.run.name}] {stage} done in {dt:.1f} s")
@@ -81,12 +88,16 @@ def run_stage(stage: str, cfg: Config, log=print, skip_current=False):
 
 
 def up_to_date(stage: str, folder: RunFolder) -> bool:
-    """True when every output of ``stage`` is current and no current optional input was written after them
-    (the manifest's ``written`` times; ``make``'s ``touch`` does not change them)."""
+    """True when every output of ``stage`` is current (its files the ones the stage wrote), the inputs it
+    was made from are unchanged, and no current optional input was written after them (the manifest's
+    ``written`` times; ``make``'s ``touch`` does not change them)."""
     outs = OUTPUTS[stage]
     if not (outs and all(folder.is_current(o) for o in outs)):
         return False
-    written = {name: entry.get("written", "") for name, entry in folder.manifest()["artifacts"].items()}
+    entries = folder.manifest()["artifacts"]
+    if any(folder.content(name) != digest for o in outs for name, digest in entries[o]["inputs"].items()):
+        return False
+    written = {name: entry.get("written", "") for name, entry in entries.items()}
     made = min(written[o] for o in outs)
     return not any(folder.is_current(name) and written[name] > made for name in graph.node(stage).optional)
 

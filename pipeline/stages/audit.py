@@ -78,7 +78,11 @@ class _Window:
         self.store.save(self.offset + b, sims, resp)
 
     def load(self, batch_ids):
-        return self.store.load([self.offset + b for b in batch_ids])
+        sims, resp, damaged = self.store.load([self.offset + b for b in batch_ids])
+        return sims, resp, [b - self.offset for b in damaged]
+
+    def set_aside(self, b):
+        return self.store.set_aside(self.offset + b)
 
 
 def _integer_rounded(X):

@@ -9,6 +9,8 @@ joblib's dask backend.
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pandas as pd
 
@@ -127,9 +129,15 @@ def study_frames(result, ctx, sample_ids):
     return sims, resp
 
 
-def simulate_batch(designs, sample_ids, ctx):
-    """One worker call: the study's conditions for a batch of designs."""
+def simulate_batch(designs, sample_ids, ctx, owner_pid=None):
+    """One worker call: the study's conditions for a batch of designs (a worker of ``owner_pid`` ends with it:
+    :func:`pipeline.workers.watch_owner`)."""
     from threadpoolctl import threadpool_limits
+
+    from ..workers import watch_owner
+
+    if owner_pid is not None:
+        watch_owner(owner_pid)
 
     with threadpool_limits(1):
         result = evaluate_designs(designs, ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
@@ -144,7 +152,7 @@ def make_batches(samples, batch_size):
     return [(b, s.iloc[i:i + batch_size]) for b, i in enumerate(range(0, len(s), batch_size))]
 
 
-def simulate(samples, section, ctx, store):
+def simulate(samples, section, ctx, store, log=None):
     """Run the full model on every sample.
 
     Parameters
@@ -157,35 +165,104 @@ def simulate(samples, section, ctx, store):
     ctx : ModelContext
     store : object
         Checkpoint store with ``done() -> set[int]``, ``save(batch_id, sims,
-        responses)`` and ``load(batch_ids) -> (sims, responses)``.
+        responses)``, ``load(batch_ids) -> (sims, responses, damaged ids)``
+        and ``set_aside(batch_id)``.
+    log : callable, optional
+        Gets one line per checkpoint set aside (default: stderr).
 
     Returns
     -------
     (simulations, responses) : DataFrames
-    """
-    from joblib import delayed
 
+    A checkpoint that cannot be read, or whose designs are not its batch's
+    designs in ``samples`` (the table changed since it was computed), is set
+    aside and its batch computed again, once.
+    """
     batches = make_batches(samples, section.batch_size)
-    done = store.done()
-    todo = [(b, s) for b, s in batches if b not in done]
-    if todo:
-        tasks = (delayed(simulate_batch)(s[list(DESIGN_VARIABLES)].to_numpy(float), s["sample_id"].to_numpy(), ctx)
-                 for b, s in todo)
-        ids = [b for b, _ in todo]
-        bar = _progress(section.progress, len(batches), len(batches) - len(todo))
-        if section.backend == "dask":
-            runner = _dask_runner(section)
-        else:
-            runner = _loky_runner(section)
-        with runner as parallel:
-            for b, (sims, resp) in zip(ids, parallel(tasks)):
-                store.save(b, sims, resp)
-                bar.update(1)
-        bar.close()
-    sims, resp = store.load([b for b, _ in batches])
+    for attempt in range(2):
+        _run_missing(batches, store.done(), section, ctx, store)
+        sims, resp, damaged = store.load([b for b, _ in batches])
+        stale = [b for b in _stale_batches(batches, resp) if b not in damaged]
+        for b in stale:
+            store.set_aside(b)
+        if not damaged and not stale:
+            break
+        if attempt:
+            raise StageError(f"simulate: checkpoints {sorted(damaged + stale)} are unreadable or do not match their "
+                             "designs twice in a row; check the disk holding the run folder")
+        what = [f"{len(ids)} {kind} {sorted(ids)}" for ids, kind in ((damaged, "unreadable"), (stale, "made from other "
+                "designs than the sample table's")) if ids]
+        (log or _stderr)(f"simulate: checkpoints set aside (renamed *.damaged), computed again: {'; '.join(what)}")
     sims = sims.sort_values(["sample_id", "condition_id", "orbit_id"], kind="stable").reset_index(drop=True)
     resp = resp.sort_values("sample_id", kind="stable").reset_index(drop=True)
     return sims, resp
+
+
+def _run_missing(batches, done, section, ctx, store):
+    """Simulate the batches not in ``done`` over the section's workers, saving each as it finishes."""
+    from joblib import delayed
+
+    todo = [(b, s) for b, s in batches if b not in done]
+    if not todo:
+        return
+    owner = os.getpid()
+    tasks = (delayed(simulate_batch)(s[list(DESIGN_VARIABLES)].to_numpy(float), s["sample_id"].to_numpy(), ctx, owner)
+             for b, s in todo)
+    bar = _progress(section.progress, len(batches), len(batches) - len(todo))
+    runner = _dask_runner(section) if section.backend == "dask" else _loky_runner(section)
+    with runner as parallel:
+        for b, (sims, resp) in zip([b for b, _ in todo], parallel(tasks)):
+            store.save(b, sims, resp)
+            bar.update(1)
+    bar.close()
+
+
+def _stale_batches(batches, resp):
+    """Ids of the batches whose checkpointed designs differ from the batch's designs in the sample table."""
+    if not len(resp):
+        return []
+    have = resp.set_index("sample_id")[list(DESIGN_VARIABLES)]
+    have = have[~have.index.duplicated()]
+    stale = []
+    for b, s in batches:
+        want = s.set_index("sample_id")[list(DESIGN_VARIABLES)].astype(float)
+        got = have.reindex(want.index).astype(float)
+        if not np.array_equal(got.to_numpy(), want.to_numpy()):  # NaN-free: the input is checked finite
+            stale.append(b)
+    return stale
+
+
+def _stderr(line):
+    import sys
+
+    print(line, file=sys.stderr, flush=True)
+
+
+def check_samples(samples, lower, upper, name="samples.parquet"):
+    """Raise StageError naming the first row of ``samples`` that is not a design of the design space.
+
+    A design must be finite and inside the bounds (``design_space``; ``n`` an integer), and sample ids
+    distinct integers. The model itself never sees such a row: a non-finite or out-of-bounds design is
+    a damaged or hand-edited table, not a design to report as failed.
+    """
+    remedy = "rerun `isu sample --config CONFIG` to draw the samples again"
+    missing = [c for c in ("sample_id", *DESIGN_VARIABLES) if c not in samples.columns]
+    if missing:
+        raise StageError(f"simulate: {name} lacks columns {missing}: {remedy}")
+    ids = samples["sample_id"].to_numpy()
+    if not np.issubdtype(ids.dtype, np.integer) or len(np.unique(ids)) != len(ids):
+        raise StageError(f"simulate: {name} column sample_id must hold distinct integers: {remedy}")
+    for j, key in enumerate(DESIGN_VARIABLES):
+        x = pd.to_numeric(samples[key], errors="coerce").to_numpy(dtype=float)
+        bad = ~(np.isfinite(x) & (x >= lower[j]) & (x <= upper[j]))
+        if key == "n":
+            bad |= np.isfinite(x) & (x != np.round(x))
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            allowed = f"design_space.{key} = [{lower[j]:g}, {upper[j]:g}]" + (", an integer" if key == "n" else "")
+            why = "is not finite" if not np.isfinite(x[row]) else f"is not in {allowed}"
+            raise StageError(f"simulate: {name} row {row} (sample_id {ids[row]}): {key}={samples[key].iloc[row]} "
+                             f"{why} ({int(bad.sum())} such row(s) in all): {remedy}")
 
 
 def check_failures(responses, section):
@@ -267,9 +344,7 @@ def run(inputs, section, ctx, store):
     stay in ``store``).
     """
     samples = inputs["samples.parquet"]
-    missing = [c for c in ("sample_id", *DESIGN_VARIABLES) if c not in samples.columns]
-    if missing:
-        raise StageError(f"simulate: samples.parquet lacks columns {missing}; rerun the sample stage")
+    check_samples(samples, ctx.lower, ctx.upper)
     sims, resp = simulate(samples, section, ctx, store)
     check_failures(resp, section)
     return {"simulations.parquet": sims, "responses.parquet": resp}

@@ -1,0 +1,50 @@
+"""The worker processes of a run end with it.
+
+joblib's loky workers are reused between calls and idle for minutes before
+they time out; a run killed with ``kill -9`` cannot stop them, and they went
+on computing their batch. Two measures:
+
+- :func:`stop_workers`: the CLI calls it on Ctrl-C and SIGTERM, and stops
+  the workers at once, also mid-batch (the finished batches are on disk);
+- :func:`watch_owner`: each worker call starts (once per process) a thread
+  that ends the worker when the process that started it is gone, so a
+  ``kill -9`` of the run takes its workers with it within a second.
+"""
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+POLL_S = 0.5  # how often a worker looks for its owner [s]
+_watching = set()
+
+
+def stop_workers():
+    """Stop the worker processes of this process's reusable loky executor, if it has one."""
+    try:
+        import joblib.externals.loky.reusable_executor as reusable
+    except ImportError:
+        return
+    executor = getattr(reusable, "_executor", None)
+    if executor is not None:
+        executor.shutdown(wait=False, kill_workers=True)
+
+
+def watch_owner(owner_pid: int):
+    """In a worker started by ``owner_pid`` (its parent), exit as soon as that process is gone.
+
+    Does nothing in the owner itself (a sequential run) and in a process
+    another one started (a dask worker under its nanny): only a direct child
+    of the run watches it.
+    """
+    if os.getpid() == owner_pid or os.getppid() != owner_pid or owner_pid in _watching:
+        return
+    _watching.add(owner_pid)
+
+    def watch():
+        while os.getppid() == owner_pid:
+            time.sleep(POLL_S)
+        os._exit(1)  # reparented: the run is gone, and nobody reads this worker's result
+
+    threading.Thread(target=watch, name="isu-owner-watch", daemon=True).start()
