@@ -6,9 +6,9 @@ on computing their batch. Two measures:
 
 - :func:`stop_workers`: the CLI calls it on Ctrl-C and SIGTERM, and stops
   the workers at once, also mid-batch (the finished batches are on disk);
-- :func:`watch_owner`: each worker call starts (once per process) a thread
-  that ends the worker when the process that started it is gone, so a
-  ``kill -9`` of the run takes its workers with it within a second.
+- :func:`watch_owner`: the initializer of simulate's workers, a thread that
+  ends the worker when the process that started it is gone, so a ``kill -9``
+  of the run takes its workers with it within a second.
 """
 from __future__ import annotations
 
@@ -32,14 +32,16 @@ def stop_workers():
 
 
 def watch_owner(owner_pid: int):
-    """In a worker started by ``owner_pid`` (its parent), exit as soon as that process is gone.
+    """In a worker process started by ``owner_pid``, exit as soon as that process is gone.
 
-    Does nothing in the owner itself (a sequential run) and in a process
-    another one started (a dask worker under its nanny): only a direct child
-    of the run watches it.
+    The initializer of the loky workers (their parent is the run's process). A worker whose owner died
+    while it was starting (it was reparented before this runs) exits at once. In the owner itself (a
+    sequential run) this does nothing.
     """
-    if os.getpid() == owner_pid or os.getppid() != owner_pid or owner_pid in _watching:
+    if os.getpid() == owner_pid or owner_pid in _watching:
         return
+    if os.getppid() != owner_pid:
+        os._exit(1)  # the run was killed while this worker started
     _watching.add(owner_pid)
 
     def watch():

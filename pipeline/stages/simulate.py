@@ -129,15 +129,9 @@ def study_frames(result, ctx, sample_ids):
     return sims, resp
 
 
-def simulate_batch(designs, sample_ids, ctx, owner_pid=None):
-    """One worker call: the study's conditions for a batch of designs (a worker of ``owner_pid`` ends with it:
-    :func:`pipeline.workers.watch_owner`)."""
+def simulate_batch(designs, sample_ids, ctx):
+    """One worker call: the study's conditions for a batch of designs."""
     from threadpoolctl import threadpool_limits
-
-    from ..workers import watch_owner
-
-    if owner_pid is not None:
-        watch_owner(owner_pid)
 
     with threadpool_limits(1):
         result = evaluate_designs(designs, ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
@@ -205,8 +199,7 @@ def _run_missing(batches, done, section, ctx, store):
     todo = [(b, s) for b, s in batches if b not in done]
     if not todo:
         return
-    owner = os.getpid()
-    tasks = (delayed(simulate_batch)(s[list(DESIGN_VARIABLES)].to_numpy(float), s["sample_id"].to_numpy(), ctx, owner)
+    tasks = (delayed(simulate_batch)(s[list(DESIGN_VARIABLES)].to_numpy(float), s["sample_id"].to_numpy(), ctx)
              for b, s in todo)
     bar = _progress(section.progress, len(batches), len(batches) - len(todo))
     runner = _dask_runner(section) if section.backend == "dask" else _loky_runner(section)
@@ -288,7 +281,11 @@ class _loky_runner:
     def __enter__(self):
         from joblib import Parallel
 
-        return Parallel(n_jobs=self.section.n_jobs, backend="loky", return_as="generator")
+        from ..workers import watch_owner
+
+        # each worker ends with this process, also on kill -9 (pipeline.workers)
+        return Parallel(n_jobs=self.section.n_jobs, backend="loky", return_as="generator", initializer=watch_owner,
+                        initargs=(os.getpid(),))
 
     def __exit__(self, *exc):
         return False
