@@ -264,10 +264,18 @@ def cmd_damper(args):
     return 0
 
 
+def _load_stage_config(args):
+    """The config of a pipeline command, its notes (n_jobs capped) said on stderr."""
+    cfg = load_config(args.config, args.set or ())
+    for note in cfg.notes:
+        print(f"isu: {note}", file=sys.stderr)
+    return cfg
+
+
 def cmd_stage(args):
     from .runner import run_stage
 
-    cfg = load_config(args.config, args.set or ())
+    cfg = _load_stage_config(args)
     run_stage(args.command, cfg, log=lambda s: print(s, file=sys.stderr, flush=True),
               skip_current=args.skip_current)
     return 0
@@ -276,7 +284,7 @@ def cmd_stage(args):
 def cmd_run(args):
     from .runner import run_all
 
-    cfg = load_config(args.config, args.set or ())
+    cfg = _load_stage_config(args)
     folder = run_all(cfg, force=args.force, log=lambda s: print(s, file=sys.stderr, flush=True))
     print(folder.path)
     return 0
@@ -353,11 +361,35 @@ def build_parser():
     return p
 
 
+def _remedy(message, args):
+    """An artifact error's message with the config it was run with in place of ``CONFIG``."""
+    config = getattr(args, "config", None)
+    return message.replace("--config CONFIG", f"--config {config}") if config else message
+
+
+def _write_error(e: OSError) -> str:
+    """One line for a file the pipeline could not write (a read-only or full run folder, a missing one)."""
+    where = e.filename or "the run folder"
+    return (f"cannot write {where}: {e.strerror or e} (errno {e.errno}); check that the run folder can be written "
+            "(permissions, free space) or choose another one with `--set run.data_dir=...`")
+
+
+def _on_sigterm(signum, frame):
+    raise KeyboardInterrupt  # the same path as Ctrl-C: workers stopped, finished batches kept
+
+
 def main(argv=None):
+    import signal
+
     from .artifacts import ArtifactError
     from .stages import StageError
 
     argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
+    args = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave signals alone
+        previous = None
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)
@@ -368,11 +400,20 @@ def main(argv=None):
         print(f"isu: {e}", file=sys.stderr)
         return EXIT_USAGE
     except (ArtifactError, StageError) as e:
-        print(f"isu: {e}", file=sys.stderr)
+        print(f"isu: {_remedy(str(e), args)}", file=sys.stderr)
+        return EXIT_STAGE
+    except OSError as e:
+        print(f"isu: {_write_error(e)}", file=sys.stderr)
         return EXIT_STAGE
     except KeyboardInterrupt:
+        from .workers import stop_workers
+
+        stop_workers()
         print("isu: interrupted; finished batches are kept, rerun the same command to resume", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import math
 from pathlib import Path
 from typing import Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
 from . import graph, yamlio
 from .model.parameters import (CHARGE_CHOICES, CHECK_VALVE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES,
@@ -410,6 +410,12 @@ class Config(_Section):
     trajectories: TrajectoriesSection = TrajectoriesSection()
     audit: AuditSection = AuditSection()
     report: ReportSection = ReportSection()
+    _notes: tuple = PrivateAttr(default=())  # what parse_config changed, for the CLI to say (n_jobs capped)
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """One line per setting :func:`parse_config` changed (``n_jobs`` above the cores)."""
+        return self._notes
 
     def lineage_hash(self, stage: str) -> str:
         """Hash of the config keys and the code the outputs of ``stage`` depend on (:data:`LINEAGE`)."""
@@ -489,6 +495,32 @@ def parse_config(raw: dict, default_name: str = "run") -> Config:
         raise ConfigError(_format_error(err, raw)) from None
     if cfg.run.name is None:
         cfg = cfg.model_copy(update={"run": cfg.run.model_copy(update={"name": default_name})})
+    return _cap_jobs(cfg)
+
+
+#: Sections whose ``n_jobs`` starts that many worker processes (each holds the model: about 135 MB).
+JOB_SECTIONS = ("simulate", "fit", "refine", "audit")
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS has one)."""
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _cap_jobs(cfg: Config) -> Config:
+    """``cfg`` with every ``n_jobs`` above :func:`available_cores` set to it, and a note of each in ``notes``."""
+    cores, update, notes = available_cores(), {}, []
+    for name in JOB_SECTIONS:
+        section = getattr(cfg, name)
+        if section.n_jobs > cores:
+            update[name] = section.model_copy(update={"n_jobs": cores})
+            notes.append(f"note: {name}.n_jobs={section.n_jobs} capped at the {cores} cores of this machine "
+                         "(more workers than cores only add memory, about 135 MB each)")
+    if update:
+        cfg = cfg.model_copy(update=update)
+        cfg._notes = tuple(notes)
     return cfg
 
 

@@ -101,3 +101,16 @@ def test_yaml_syntax_error_names_line_and_column(tmp_path):
     f.write_text("run: {name: open\nsample:\n  seed: 7\n")
     with pytest.raises(ConfigError, match=r"open.yaml is not valid YAML: line \d+, column \d+: "):
         load_config(f)
+
+
+def test_n_jobs_above_the_cores_is_capped_with_a_note(capsys, tmp_path):
+    from pipeline.config import available_cores
+
+    cores = available_cores()
+    cfg = load_config(SMOKE, [f"run.data_dir={tmp_path}", "simulate.n_jobs=1000", "fit.n_jobs=1"])
+    assert cfg.simulate.n_jobs == cores and cfg.fit.n_jobs == 1
+    assert len(cfg.notes) == 1 and "simulate.n_jobs=1000" in cfg.notes[0] and f"{cores} cores" in cfg.notes[0]
+    assert main(["sample", "--config", str(SMOKE), "--set", f"run.data_dir={tmp_path}",
+                 "--set", "simulate.n_jobs=1000"]) == 0
+    assert "note: simulate.n_jobs=1000 capped" in capsys.readouterr().err
+    assert not load_config(SMOKE).notes or cores < 2  # the shipped configs ask for no more than 2
