@@ -199,14 +199,24 @@ class RunFolder:
 
     # -- any artifact, by name -------------------------------------------------
     def read(self, name: str):
-        """An input artifact's contents (checked against the current config), by its name's form."""
+        """An input artifact's contents (checked against the current config), by its name's form.
+
+        A derived artifact whose files changed since its stage wrote them is refused (edited, partly
+        overwritten); the sample table, which no stage derives, is checked row by row by its reader.
+        """
         if name.endswith((".parquet", ".csv")):
-            return self.read_table(name)
-        if name.endswith(".json"):
-            return self.read_json(name)
-        if is_models(name):
-            return self.read_models(name)
-        raise ArtifactError(f"{name}: a folder of files is an output only; no stage can read it")
+            value = self.read_table(name)
+        elif name.endswith(".json"):
+            value = self.read_json(name)
+        elif is_models(name):
+            value = self.read_models(name)
+        else:
+            raise ArtifactError(f"{name}: a folder of files is an output only; no stage can read it")
+        stage = PRODUCER.get(name)
+        changed = self.changes(name)
+        if changed and stage is not None and graph.node(stage).inputs:
+            raise ArtifactError(f"{self.path / name} is not what `{stage}` wrote ({changed[0]}): {rerun(stage)}")
+        return value
 
     def write(self, name: str, value, stage: str, inputs=None):
         """Write and register the output ``name`` of ``stage``, by its name's form (``inputs``: :meth:`register`)."""

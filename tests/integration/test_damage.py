@@ -241,3 +241,16 @@ def test_workers_stop_with_their_run(tmp_path, sig, code):
             p.kill()
     assert "Traceback" not in err.read_text()
     assert _gone_within(workers, 10), f"{sig!r}: workers {_alive(workers)} outlive their run"
+
+
+def test_edited_derived_table_is_refused_and_its_stage_reruns(run, simulated, capsys):
+    """Non-finite values written into responses.parquet (a valid file): refused before fit sees them."""
+    path = run.path / "responses.parquet"
+    df = pd.read_parquet(path)
+    df.loc[2, "f1"] = np.inf
+    df.to_parquet(path, index=False)
+    assert run.isu("fit") == 1
+    line = _error_line(capsys)
+    assert str(path) in line and "not what `simulate` wrote" in line and "`isu simulate" in line
+    assert run.isu("simulate", "--skip-current") == 0  # the remedy: rewritten from the checkpoints
+    _same_table(path, simulated / "responses.parquet")
