@@ -52,6 +52,9 @@ PACKAGES = ("isu-pipeline", "numpy", "scipy", "scikit-learn", "smt", "pymoo", "p
 PRODUCER = graph.producers()
 LOCK_DIR = ".locks"  # in the run folder
 SELECTION_FILE = "selection.json"  # in the metamodels folder: response -> chosen model and its scores
+#: Inputs read even when changed since written: their reader checks every row (the sample table:
+#: :func:`pipeline.stages.simulate.check_samples`, finite and inside the design space).
+CHECKED_BY_READER = frozenset({"samples.parquet"})
 
 
 def is_models(name: str) -> bool:
@@ -201,8 +204,8 @@ class RunFolder:
     def read(self, name: str):
         """An input artifact's contents (checked against the current config), by its name's form.
 
-        A derived artifact whose files changed since its stage wrote them is refused (edited, partly
-        overwritten); the sample table, which no stage derives, is checked row by row by its reader.
+        An artifact whose files changed since its stage wrote them is refused (edited, partly
+        overwritten), but those of :data:`CHECKED_BY_READER`, which their reader checks row by row.
         """
         if name.endswith((".parquet", ".csv")):
             value = self.read_table(name)
@@ -214,7 +217,7 @@ class RunFolder:
             raise ArtifactError(f"{name}: a folder of files is an output only; no stage can read it")
         stage = PRODUCER.get(name)
         changed = self.changes(name)
-        if changed and stage is not None and graph.node(stage).inputs:
+        if changed and stage is not None and name not in CHECKED_BY_READER:
             raise ArtifactError(f"{self.path / name} is not what `{stage}` wrote ({changed[0]}): {rerun(stage)}")
         return value
 
