@@ -369,8 +369,12 @@ def _remedy(message, args):
 
 def _write_error(e: OSError) -> str:
     """One line for a file the pipeline could not write (a read-only or full run folder, a missing one)."""
+    import errno
+
     where = e.filename or "the run folder"
-    return (f"cannot write {where}: {e.strerror or e} (errno {e.errno}); check that the run folder can be written "
+    verb = "write" if e.errno in (errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT,
+                                  errno.ENOTDIR, errno.EEXIST) else "read or write"
+    return (f"cannot {verb} {where}: {e.strerror or e} (errno {e.errno}); check that the run folder can be written "
             "(permissions, free space) or choose another one with `--set run.data_dir=...`")
 
 
