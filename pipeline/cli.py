@@ -25,7 +25,7 @@ import sys
 from . import graph
 from .config import ConfigError, load_config, parse_config
 from .jsonable import jsonable
-from .model.parameters import CHARGE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES
+from .model.parameters import CHARGE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES, temperature_problem
 from .model.study import ORBIT_CHOICES
 
 EXIT_USAGE = 2
@@ -52,6 +52,8 @@ def parse_design(text: str) -> dict:
         key, value = (s.strip() for s in item.split("=", 1))
         if key not in DESIGN_VARIABLES:
             raise UsageError(f"--design: unknown key {key!r}; allowed: {', '.join(DESIGN_VARIABLES)}")
+        if key in out:
+            raise UsageError(f"--design: {key} is given twice ({key}={out[key]:g} and {key}={value}); give it once")
         num = _number(f"--design: {key}={value!r}", value)
         if key == "n":
             if num != int(num) or num < 1:
@@ -77,14 +79,16 @@ def _number(label, text):
     return v
 
 
-def parse_list(name, text, positive=False, above=None):
+def parse_list(name, text, positive=False, check=None):
+    """Comma-separated finite numbers; ``check(v)`` returns why a value is not allowed (or None)."""
     values = []
     for item in filter(None, (s.strip() for s in str(text).split(","))):
         v = _number(f"--{name}: {item!r}", item)
         if positive and not v > 0:
             raise UsageError(f"--{name}: {item!r}: must be > 0")
-        if above is not None and not v > above:
-            raise UsageError(f"--{name}: {item!r}: must be above {above:g}")
+        why = check(v) if check is not None else None
+        if why:
+            raise UsageError(f"--{name}: {item!r}: {why}")
         values.append(v)
     if not values:
         raise UsageError(f"--{name}: no value given")
@@ -165,7 +169,7 @@ def cmd_evaluate(args):
     if cli_terrain.wants_terrain(args, cfg):
         return cli_terrain.cmd_evaluate_terrain(args, design, cfg, params, eos, parse_list, UsageError)
     st = cfg.study
-    temps = parse_list("temperature", args.temperature, above=-273.15) if args.temperature is not None else None
+    temps = parse_list("temperature", args.temperature, check=temperature_problem) if args.temperature is not None else None
     freqs = parse_list("frequency", args.frequency, positive=True) if args.frequency is not None else None
     amp = parse_list("amplitude", args.amplitude, positive=True)[0] if args.amplitude is not None else None
     full_study = args.temperature is None and args.frequency is None
@@ -242,7 +246,7 @@ def cmd_curves(args):
     from .model.characteristics import static_curves
 
     design, cfg, params, eos = _model_inputs(args)
-    T = parse_list("temperature", args.temperature, above=-273.15)[0]
+    T = parse_list("temperature", args.temperature, check=temperature_problem)[0]
     w = np.array(parse_list("points", args.points)) if args.points is not None else None
     c = static_curves(design, T, params, w=w, eos=eos)
     doc = jsonable({k: c[k] for k in ("w", "piston_travel", "rod_angle", "motion_ratio", "gas_pressure",
@@ -284,10 +288,18 @@ def cmd_ride_limit(args):
     return cli_terrain.cmd_ride_limit(args, design, cfg, params, eos, parse_list, UsageError)
 
 
+def _load_stage_config(args):
+    """The config of a pipeline command, its notes (n_jobs capped) said on stderr."""
+    cfg = load_config(args.config, args.set or ())
+    for note in cfg.notes:
+        print(f"isu: {note}", file=sys.stderr)
+    return cfg
+
+
 def cmd_stage(args):
     from .runner import run_stage
 
-    cfg = load_config(args.config, args.set or ())
+    cfg = _load_stage_config(args)
     run_stage(args.command, cfg, log=lambda s: print(s, file=sys.stderr, flush=True),
               skip_current=args.skip_current)
     return 0
@@ -296,7 +308,7 @@ def cmd_stage(args):
 def cmd_run(args):
     from .runner import run_all
 
-    cfg = load_config(args.config, args.set or ())
+    cfg = _load_stage_config(args)
     folder = run_all(cfg, force=args.force, log=lambda s: print(s, file=sys.stderr, flush=True))
     print(folder.path)
     return 0
@@ -305,8 +317,8 @@ def cmd_run(args):
 def cmd_replicates(args):
     from .replicates import replicates
 
+    cfg = _load_stage_config(args)
     table = replicates(args.config, args.set or (), log=lambda s: print(s, file=sys.stderr, flush=True))
-    cfg = load_config(args.config, args.set or ())
     print(f"{cfg.run.data_dir}/{cfg.run.name}/replicates.csv ({len(table)} seeds)")
     return 0
 
@@ -406,11 +418,39 @@ def build_parser():
     return p
 
 
+def _remedy(message, args):
+    """An artifact error's message with the config it was run with in place of ``CONFIG``."""
+    config = getattr(args, "config", None)
+    return message.replace("--config CONFIG", f"--config {config}") if config else message
+
+
+def _write_error(e: OSError) -> str:
+    """One line for a file the pipeline could not write (a read-only or full run folder, a missing one)."""
+    import errno
+
+    where = e.filename or "the run folder"
+    verb = "write" if e.errno in (errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT,
+                                  errno.ENOTDIR, errno.EEXIST) else "read or write"
+    return (f"cannot {verb} {where}: {e.strerror or e} (errno {e.errno}); check that the run folder can be written "
+            "(permissions, free space) or choose another one with `--set run.data_dir=...`")
+
+
+def _on_sigterm(signum, frame):
+    raise KeyboardInterrupt  # the same path as Ctrl-C: workers stopped, finished batches kept
+
+
 def main(argv=None):
+    import signal
+
     from .artifacts import ArtifactError
     from .stages import StageError
 
     argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
+    args = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave signals alone
+        previous = None
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)
@@ -421,11 +461,20 @@ def main(argv=None):
         print(f"isu: {e}", file=sys.stderr)
         return EXIT_USAGE
     except (ArtifactError, StageError) as e:
-        print(f"isu: {e}", file=sys.stderr)
+        print(f"isu: {_remedy(str(e), args)}", file=sys.stderr)
+        return EXIT_STAGE
+    except OSError as e:
+        print(f"isu: {_write_error(e)}", file=sys.stderr)
         return EXIT_STAGE
     except KeyboardInterrupt:
+        from .workers import stop_workers
+
+        stop_workers()
         print("isu: interrupted; finished batches are kept, rerun the same command to resume", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

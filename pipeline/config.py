@@ -18,12 +18,11 @@ import math
 from pathlib import Path
 from typing import Literal, Optional
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
-from . import graph
+from . import graph, yamlio
 from .model.parameters import (CHARGE_CHOICES, CHECK_VALVE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES,
-                               KELVIN_OFFSET, ISUParameters)
+                               ISUParameters, temperature_problem)
 from .model.ride import RideSettings
 from .model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, StudySettings
 from .surrogates import DEFAULT_CANDIDATES, METAMODELS, REFIT_MODES, REGIME_READINGS
@@ -56,10 +55,11 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def _above_absolute_zero(temperatures_C):
+def _in_model_range(temperatures_C):
     for T in temperatures_C:
-        if not T > -KELVIN_OFFSET:
-            raise ValueError(f"temperature {T}: must be above {-KELVIN_OFFSET:g} degC")
+        why = temperature_problem(T)
+        if why:
+            raise ValueError(f"temperature {T}: {why}")
     return temperatures_C
 
 
@@ -161,8 +161,8 @@ class StudySection(_Section):
 
     @field_validator("temperatures_C")
     @classmethod
-    def _above_zero_K(cls, v):
-        return _above_absolute_zero(v)
+    def _model_temperatures(cls, v):
+        return _in_model_range(v)
 
     @model_validator(mode="after")
     def _l2_order(self):
@@ -372,8 +372,8 @@ class TrajectoriesSection(_Section):
 
     @field_validator("temperatures_C")
     @classmethod
-    def _above_zero_K(cls, v):
-        return _above_absolute_zero(v)
+    def _model_temperatures(cls, v):
+        return _in_model_range(v)
 
 
 class AuditSection(_Section):
@@ -491,6 +491,12 @@ class Config(_Section):
     report: ReportSection = ReportSection()
     replicates: ReplicatesSection = ReplicatesSection()
     terrain: Optional[TerrainSection] = None  # the terrain study (MODEL.md 9), only where a config asks for it
+    _notes: tuple = PrivateAttr(default=())  # what parse_config changed, for the CLI to say (n_jobs capped)
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """One line per setting :func:`parse_config` changed (``n_jobs`` above the cores)."""
+        return self._notes
 
     def lineage_hash(self, stage: str) -> str:
         """Hash of the config keys and the code the outputs of ``stage`` depend on (:data:`LINEAGE`)."""
@@ -555,7 +561,10 @@ def apply_overrides(raw: dict, overrides) -> dict:
             node = node.setdefault(p, {})
             if not isinstance(node, dict):
                 raise ConfigError(f"--set {item!r}: {p!r} is not a section")
-        node[parts[-1]] = yaml.safe_load(value)
+        try:
+            node[parts[-1]] = yamlio.load(value)
+        except yamlio.YAMLInputError as e:
+            raise ConfigError(f"--set {item!r}: the value is not valid YAML ({e})") from None
     return raw
 
 
@@ -569,6 +578,32 @@ def parse_config(raw: dict, default_name: str = "run") -> Config:
         raise ConfigError(_format_error(err, raw)) from None
     if cfg.run.name is None:
         cfg = cfg.model_copy(update={"run": cfg.run.model_copy(update={"name": default_name})})
+    return _cap_jobs(cfg)
+
+
+#: Sections whose ``n_jobs`` starts that many worker processes (each holds the model: about 135 MB).
+JOB_SECTIONS = ("simulate", "fit", "refine", "audit")
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS has one)."""
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _cap_jobs(cfg: Config) -> Config:
+    """``cfg`` with every ``n_jobs`` above :func:`available_cores` set to it, and a note of each in ``notes``."""
+    cores, update, notes = available_cores(), {}, []
+    for name in JOB_SECTIONS:
+        section = getattr(cfg, name)
+        if section.n_jobs > cores:
+            update[name] = section.model_copy(update={"n_jobs": cores})
+            notes.append(f"note: {name}.n_jobs={section.n_jobs} capped at the {cores} cores of this machine "
+                         "(more workers than cores only add memory, about 135 MB each)")
+    if update:
+        cfg = cfg.model_copy(update=update)
+        cfg._notes = tuple(notes)
     return cfg
 
 
@@ -578,9 +613,9 @@ def load_config(path, overrides=()) -> Config:
     if not path.is_file():
         raise ConfigError(f"config error: file {str(path)!r} not found")
     try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise ConfigError(f"config error: {path} is not valid YAML: {str(e).splitlines()[0]}") from None
+        raw = yamlio.load(path.read_text())
+    except yamlio.YAMLInputError as e:
+        raise ConfigError(f"config error: {path} is not valid YAML: {e}") from None
     if raw is None or raw == {}:  # a truncated file must not run the paper study on the defaults
         raise ConfigError(f"config error: {path} is empty; a config that wants the built-in defaults says so "
                           "with at least `run: {name: ...}`")
