@@ -71,7 +71,7 @@ def test_the_optimum_satisfies_the_constraints_on_the_full_model(smoke_run):
     cfg, folder = smoke_run
     ctx = ModelContext(cfg)
     opt = json.loads((folder.path / "optimum.json").read_text())
-    assert opt["feasible_found"] is True
+    assert opt["proposal"]["feasible_found"] is True and opt["feasible"] is True  # recommended: feasible, verified
     d = opt["design"]
     assert d["n"] == int(d["n"])
     res = evaluate_designs([d], ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)

@@ -157,8 +157,11 @@ def test_comparison_numbers_match_the_run(smoke_run, report_dir):
     comp = pd.read_csv(report_dir / "comparison.csv").set_index("quantity")
     ver = pd.read_csv(folder.path / "verification.csv")
     opt = json.loads((folder.path / "optimum.json").read_text())
+    # Table 2 is the metamodels' error at the optimum they found: our last proposal, verified
     row = comp.filter(like="optimum f1, verified", axis=0).iloc[0]
-    assert np.isclose(row["ours"], ver.loc[ver["role"] == "optimum", "f1"].iloc[0])
+    assert np.isclose(row["ours"], ver.loc[ver["role"] == "proposal", "f1"].iloc[0])
+    row = comp.filter(like="optimum f1, metamodel predicted", axis=0).iloc[0]
+    assert np.isclose(row["ours"], opt["proposal"]["f1_pred"])
     row = comp.filter(like="optimum L1", axis=0).iloc[0]
     assert np.isclose(row["ours"], opt["design"]["L1"])
     # The baseline's L2 from the equilibrium formula is the paper's 0.12991 m (MODEL.md section 8).
