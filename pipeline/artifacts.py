@@ -43,7 +43,7 @@ from . import manifest as _manifest
 from .jsonable import jsonable
 from .manifest import TMP_SUFFIX, ArtifactError, rerun
 
-__all__ = ["ArtifactError", "RunFolder", "BatchStore", "RoundStores", "atomic_path", "is_models"]
+__all__ = ["ArtifactError", "RunFolder", "atomic_path", "is_models"]
 
 PACKAGES = ("isu-pipeline", "numpy", "scipy", "scikit-learn", "smt", "pymoo", "pandas", "pyarrow", "joblib",
             "numba", "CoolProp", "matplotlib")
@@ -371,5 +371,3 @@ def remove_temporary(folder: Path, name: str = "*"):
     for p in folder.glob(f".{name}.*{TMP_SUFFIX}"):
         p.unlink(missing_ok=True)
 
-
-from .checkpoints import BatchStore, RoundStores  # noqa: E402  (re-exported: the runner's resources)

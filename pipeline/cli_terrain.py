@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import json
 
-from .cli import _fmt as _num
+from .cli_values import UsageError, parse_list
+from .cli_values import _fmt as _num
+from .model.parameters import temperature_problem
 from .jsonable import jsonable
 
 #: Figures of each condition in ``isu evaluate --road ... --json``.
@@ -35,7 +37,7 @@ def _section(cfg):
     return cfg.terrain if cfg.terrain is not None else TerrainSection()
 
 
-def _road(args, usage_error):
+def _road(args):
     """``--road`` as a class letter, or None."""
     from .model.terrain.road import CLASSES, check_class
 
@@ -44,28 +46,28 @@ def _road(args, usage_error):
     try:
         return check_class(args.road)
     except ValueError:
-        raise usage_error(f"--road: {args.road!r} is not an ISO 8608 class; choose from {', '.join(CLASSES)}")
+        raise UsageError(f"--road: {args.road!r} is not an ISO 8608 class; choose from {', '.join(CLASSES)}")
 
 
-def _seeds(args, parse_list, usage_error):
+def _seeds(args):
     """``--seeds`` as a list of int, or None."""
     if args.seeds is None:
         return None
     seeds = parse_list("seeds", args.seeds)
     bad = [s for s in seeds if s != int(s) or s < 0]
     if bad:
-        raise usage_error(f"--seeds: {bad[0]:g} is not allowed: road seeds are integers >= 0")
+        raise UsageError(f"--seeds: {bad[0]:g} is not allowed: road seeds are integers >= 0")
     return [int(s) for s in seeds]
 
 
-def _settings(args, cfg, parse_list, usage_error):
+def _settings(args, cfg):
     """The terrain study's settings from the config's section and the command line's overrides."""
     sec = _section(cfg)
-    changes = {"road_class": _road(args, usage_error), "seeds": _seeds(args, parse_list, usage_error)}
+    changes = {"road_class": _road(args), "seeds": _seeds(args)}
     if args.speed is not None:
         changes["speeds"] = parse_list("speed", args.speed, positive=True)
     if args.temperature is not None:
-        changes["temperatures_C"] = parse_list("temperature", args.temperature, above=-273.15)
+        changes["temperatures_C"] = parse_list("temperature", args.temperature, check=temperature_problem)
     elif any(v is not None for v in changes.values()):  # a condition given on the command line: at 20 degC
         changes["temperatures_C"] = [20.0]
     return sec.settings(**changes), _numerics(args, sec)
@@ -79,11 +81,11 @@ def _numerics(args, sec):
     return num if args.start is None else replace(num, start=args.start)
 
 
-def cmd_evaluate_terrain(args, design, cfg, params, eos, parse_list, usage_error):
+def cmd_evaluate_terrain(args, design, cfg, params, eos):
     """``isu evaluate`` on roads: per condition the pooled figures, each road's, and (full study) f1, f2."""
     from .model.terrain import evaluate_terrain
 
-    settings, numerics = _settings(args, cfg, parse_list, usage_error)
+    settings, numerics = _settings(args, cfg)
     full_study = cfg.terrain is not None and all(getattr(args, k) is None for k in ("road", "speed", "seeds",
                                                                                       "temperature"))
     res = evaluate_terrain([design], settings, params, terrain=numerics, eos=eos)
@@ -126,20 +128,20 @@ def _print(doc, settings, full_study):
         print(f"feasible (these conditions only): {doc['feasible']}" + (f" ({doc['message']})" if doc["message"] else ""))
 
 
-def cmd_ride_limit(args, design, cfg, params, eos, parse_list, usage_error):
+def cmd_ride_limit(args, design, cfg, params, eos):
     """``isu ride-limit``: the highest speed at which a_w stays at or below the limit (MODEL.md section 9)."""
     from .model.terrain import ride_limit
 
     sec = _section(cfg)
-    changes = {"limit_class": _road(args, usage_error), "seeds": _seeds(args, parse_list, usage_error)}
+    changes = {"limit_class": _road(args), "seeds": _seeds(args)}
     if args.limit is not None:
         changes["limit"] = parse_list("limit", args.limit, positive=True)[0]
     if args.temperature is not None:
-        changes["limit_temperature_C"] = parse_list("temperature", args.temperature, above=-273.15)[0]
+        changes["limit_temperature_C"] = parse_list("temperature", args.temperature, check=temperature_problem)[0]
     if args.speeds is not None:
         v = parse_list("speeds", args.speeds, positive=True)
         if v != sorted(set(v)):
-            raise usage_error(f"--speeds: {args.speeds!r}: the grid must increase")
+            raise UsageError(f"--speeds: {args.speeds!r}: the grid must increase")
         changes["limit_speeds"] = v
     settings, numerics = sec.settings(**changes), _numerics(args, sec)
     res = ride_limit([design], settings, params, terrain=numerics, eos=eos)

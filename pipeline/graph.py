@@ -70,7 +70,7 @@ class Node:
         its own command (``isu <name>``, ``make <name>``).
     resources : tuple of str
         Extra keyword arguments the runner passes: ``"store"`` (the stage's
-        checkpoint :class:`~pipeline.artifacts.BatchStore`, under
+        checkpoint :class:`~pipeline.checkpoints.BatchStore`, under
         ``<stage>_batches/``),
         ``"round_stores"`` (the refine stage's checkpoints, a
         :class:`~pipeline.artifacts.RoundStores`), ``"manifest"`` (the run's

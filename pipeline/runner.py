@@ -8,7 +8,8 @@ import importlib
 import time
 
 from . import graph
-from .artifacts import BatchStore, RoundStores, RunFolder, remove_temporary
+from .artifacts import RunFolder, remove_temporary
+from .checkpoints import BatchStore, RoundStores
 from .config import STAGES, Config, ModelContext
 from .stages import StageError
 

@@ -9,7 +9,7 @@ each population through the simulate stage's parallel batches
 section, default population 40 x 25 generations = 1,000 designs).
 
 Resumable: every batch of every generation is checkpointed in the stage's
-:class:`~pipeline.artifacts.BatchStore` (batch ids run on over the
+:class:`~pipeline.checkpoints.BatchStore` (batch ids run on over the
 generations). The search is seeded and replays identically, so a rerun after
 ``kill -9`` proposes the same populations, loads the batches already done
 and simulates only the missing ones; the result equals an uninterrupted run.

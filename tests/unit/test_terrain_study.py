@@ -79,6 +79,7 @@ def test_objectives_from_the_conditions_figures():
     (["--road", "D", "--speed", "-5"], "--speed: '-5': must be > 0"),
     (["--road", "D", "--seeds", ","], "--seeds: no value given"),
     (["--road", "D", "--seeds", "1.5"], "road seeds are integers >= 0"),
+    (["--road", "D", "--speed", "10", "--temperature", "-200"], "--temperature: '-200': outside the model's range"),
 ])
 def test_cli_bad_terrain_input_is_one_line_and_exit_2(args, needle, capsys):
     assert main(["evaluate", "--design", DESIGN, *args]) == 2
@@ -90,11 +91,13 @@ def test_cli_ride_limit_bad_input(capsys):
     assert main(["ride-limit", "--design", DESIGN, "--road", "J"]) == 2
     assert main(["ride-limit", "--design", DESIGN, "--speeds", "4,2"]) == 2
     assert main(["ride-limit", "--design", DESIGN, "--limit", "0"]) == 2
-    assert len(capsys.readouterr().err.strip().splitlines()) == 3
+    assert main(["ride-limit", "--design", DESIGN, "--temperature", "400"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 4
 
 
 def test_cli_evaluate_on_a_road_and_from_a_terrain_config(tmp_path, capsys):
-    assert main(["evaluate", "--design", DESIGN, "--road", "c", "--speed", "5", "--seeds", "1", "--json"]) == 0
+    assert main(["evaluate", "--design", DESIGN, "--road", "c", "--speed", "5", "--seeds", "1", "--temperature", "20",
+                 "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     c = doc["conditions"][0]
     assert (c["road_class"], c["speed_m_s"], c["temperature_C"]) == ("C", 5.0, 20.0)
