@@ -121,7 +121,7 @@ GRAPH: tuple[Node, ...] = (
                  "refine.optimism", "refine.final_designs", "refine.proposal_stop_probability",
                  "verify.verify_front", "verify.front_points",  # the front check
                  "audit.reference_factor", "audit.reference_point"),  # n_jobs: same results
-         code=("stages/refine.py", "moo/*.py"), resources=("round_stores",)),
+         code=("stages/refine*.py", "moo/*.py"), resources=("round_stores",)),
     Node("sensitivity", "pipeline.stages.sensitivity:run",
          inputs=("metamodels",), outputs=("sobol.csv",),  # the final (refined) metamodels
          params=("sensitivity",), code=("stages/sensitivity.py",)),

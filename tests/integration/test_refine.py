@@ -18,7 +18,7 @@ from pipeline.artifacts import RunFolder
 from pipeline.config import ModelContext, load_config, parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.runner import run_stage
-from pipeline.stages.refine import boundary_candidates
+from pipeline.stages.refine_plan import boundary_candidates
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SMOKE = os.path.join(ROOT, "configs", "smoke.yaml")
