@@ -24,6 +24,8 @@ from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 
 from .. import paper
+from ..model.parameters import DESIGN_VARIABLES
+from ..moo import verified_front
 from . import report_audit as ra
 from . import report_figures as sf
 from . import report_model_figures as mf
@@ -52,8 +54,10 @@ FIGURE_CAPTIONS = {
                            "on the held-out test designs (grey: training designs).",
     "fig15_improvement.png": "Paper Fig. 15. Baseline and optimum objectives on the full model (log axis) and the "
                              "change in percent (right axis), next to the paper's {changes}.",
-    "pareto_front.png": "The Pareto front predicted by the metamodels and its verification on the full model, "
-                        "with the baseline, the chosen optimum and the paper's optimum (both on our model).",
+    "pareto_front.png": "The Pareto front predicted by the metamodels and its verification on the full model; the "
+                        "verified front of every design the run simulated, on which the recommendation is chosen, "
+                        "with its decision set; the baseline, the metamodels' last proposal and the paper's "
+                        "optimum (on our model; named in the legend when it lies beyond the axes).",
     "basins.png": "The chosen optimum's basins of attraction (MODEL.md section 6.1): which steady state each start "
                   "of a grid finer than the study's reaches, in the plane of the initial wheel travel and body "
                   "velocity at phase 0 of the road; the legend gives each orbit's RMS, stop penetration, orbit "
@@ -70,6 +74,12 @@ MODEL_FIGURES = ("fig07_gas_pressure.png", "fig08_wheel_force.png", "fig10_dampi
 SPACES = re.compile(r"\s+")
 
 
+def _verified(inputs):
+    """The verified front's rows (f1, f2) among every design the run simulated (samples, infill, verify)."""
+    designs = ra.pipeline_designs(inputs["responses.parquet"], inputs["verification.csv"], inputs.get("infill.parquet"))
+    return designs.iloc[verified_front(designs, ra.OBJ, DESIGN_VARIABLES)]
+
+
 def draw_figures(inputs, runs, ctx):
     """Every figure of the report: file name -> :class:`matplotlib.figure.Figure`."""
     params, verification, optimum = ctx.params, inputs["verification.csv"], inputs["optimum.json"]
@@ -82,7 +92,7 @@ def draw_figures(inputs, runs, ctx):
         "fig13_sobol.png": sf.fig13_sobol(inputs["sobol.csv"]),
         "fig14_metamodel.png": sf.fig14_metamodel(inputs["validation.csv"], inputs["predictions.csv"]),
         "fig15_improvement.png": sf.fig15_improvement(verification),
-        "pareto_front.png": sf.pareto_front(inputs["pareto.csv"], verification, optimum),
+        "pareto_front.png": sf.pareto_front(inputs["pareto.csv"], verification, optimum, _verified(inputs)),
         "basins.png": mf.basins_figure(inputs["basins.parquet"], params),
         "pareto_designs.png": sf.pareto_designs(inputs["pareto.csv"], optimum, ctx.lower, ctx.upper,
                                                 (ctx.study.L2_min, ctx.study.L2_max)),

@@ -167,11 +167,22 @@ def fig15_improvement(verification):
     return fig
 
 
-def pareto_front(pareto, verification, optimum):
-    """The predicted Pareto front, its verification on the full model, the baseline, the metamodels' last proposal
-    and the recommendation (chosen on the verified front)."""
+def pareto_front(pareto, verification, optimum, verified=None):
+    """The predicted Pareto front, its verification on the full model, the verified front the recommendation is
+    chosen on (``verified``: its designs' f1, f2) and its decision set, the baseline, the metamodels' last
+    proposal and the recommendation. The axes hold the fronts and the baseline; a reference beyond them
+    (the paper's optimum) is named in the legend with its values."""
     fig = Figure(figsize=(8, 5.5), layout="constrained")
     ax = fig.subplots()
+    if verified is not None and len(verified):
+        v = verified.sort_values("f1")
+        ax.step(v["f1"], v["f2"], where="post", color="0.35", lw=1.0, zorder=3,
+                label=f"verified front, full model ({len(v)} designs of every one simulated)")
+    close = (optimum.get("recommendation") or {}).get("decision_set") or []
+    if len(close) > 1:
+        ax.scatter([d["f1"] for d in close], [d["f2"] for d in close], s=70, facecolor="none", edgecolor="black",
+                   lw=1.0, zorder=6, label=f"decision set ({len(close)} designs within "
+                                           f"{optimum['recommendation']['decision_share']:.0%} of the recommendation)")
     p = pareto.sort_values("f1_pred")
     feas = p["feasible_pred"].astype(bool)
     ax.plot(p["f1_pred"], p["f2_pred"], color="tab:blue", lw=0.8, alpha=0.6)
@@ -205,10 +216,19 @@ def pareto_front(pareto, verification, optimum):
     if pap is not None and np.isfinite(pap["f1"]):
         ax.scatter([pap["f1"]], [pap["f2"]], s=80, marker="D", color="tab:purple", edgecolor="black", zorder=5,
                    label=f"paper's optimum on our model ({pap['f1']:.3g}, {pap['f2']:.4g} N)")
+    F = np.vstack([p[["f1_pred", "f2_pred"]].to_numpy(float)]
+                  + ([verified[["f1", "f2"]].to_numpy(float)] if verified is not None and len(verified) else [])
+                  + ([[base["f1"], base["f2"]]] if base is not None else []))
+    F = F[np.all(np.isfinite(F), axis=1)]
+    if len(F):
+        lo, hi = F.min(axis=0), F.max(axis=0)
+        pad = 0.05 * np.where(hi > lo, hi - lo, 1.0)
+        ax.set_xlim(lo[0] - pad[0], hi[0] + pad[0])
+        ax.set_ylim(lo[1] - pad[1], hi[1] + pad[1])
     ax.set_xlabel(objective("f1").tex)
     ax.set_ylabel(objective("f2").tex)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    ax.legend(fontsize=7.5, loc="best")
     ax.set_title(f"Pareto front of f1 and f2 (selection: {optimum.get('selection', '?')})", fontsize=11)
     return fig
 
