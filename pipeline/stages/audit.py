@@ -38,12 +38,11 @@ import numpy as np
 import pandas as pd
 
 from ..jsonable import jsonable
-from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, INTEGER_VARIABLES
+from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
 from ..model.study import OBJECTIVES
-from . import StageError
 from ..moo import Scalarization, hypervolume, reference_from, verified_front
 from .optimize import RMS_RESPONSE, SurrogateStudy, run_nsga2
-from .simulate import simulate, simulate_batch
+from .simulate import baseline_objectives, simulate
 
 OBJ = tuple(o.name for o in OBJECTIVES)
 #: Full-model responses NSGA-II reads (objectives and the RMS constraint).
@@ -222,16 +221,6 @@ def compare_fronts(F_surrogate, F_direct, ref):
     hs, hd = hypervolume(F_surrogate, ref), hypervolume(F_direct, ref)
     return {"hypervolume_surrogate": hs, "hypervolume_direct": hd, "ratio": hs / hd if hd > 0 else math.nan,
             "reference_point": [float(r) for r in ref]}
-
-
-def baseline_objectives(ctx):
-    """The baseline design's (Table A1) full-model objectives, shape (n_obj,); a failed baseline is an error."""
-    base = simulate_batch(np.array([[float(BASELINE_DESIGN[k]) for k in DESIGN_VARIABLES]]), [0], ctx)[1].iloc[0]
-    F = base[list(OBJ)].to_numpy(float)
-    if not np.all(np.isfinite(F)):
-        raise StageError(f"the baseline design failed on the full model ({base['message']}), so the "
-                         "audit.reference_factor rule has no point: set audit.reference_point: [f1, f2]")
-    return F
 
 
 def reference_point(section, ctx):

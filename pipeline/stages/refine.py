@@ -84,15 +84,15 @@ import time
 import numpy as np
 import pandas as pd
 
-from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES
-from ..model.study import OBJECTIVES, evaluate_designs
+from ..model.parameters import DESIGN_VARIABLES
+from ..model.study import OBJECTIVES
 from ..moo import hypervolume, reference_from, verified_front
 from ..moo.infill import zone_radius
 from .fit import Metamodels, refit
 from .optimize import front_rows, optimize
 from .refine_plan import _unit, plan_final, plan_round
 from .refine_record import _record
-from .simulate import simulate, study_frames
+from .simulate import baseline_objectives, simulate
 
 #: Designs per worker call of the round's simulations (a round is small: one or two designs per call).
 INFILL_CHUNK = 2
@@ -132,13 +132,6 @@ def simulate_round(X, reasons, first_id, round_no, section, ctx, stores):
     resp["round"] = np.int64(round_no)
     resp["reason"] = pd.Series(list(reasons), dtype=object).astype(str).to_numpy()
     return resp
-
-
-def baseline_objectives(ctx):
-    """The baseline design's (Table A1) full-model objectives, shape (n_obj,)."""
-    result = evaluate_designs([BASELINE_DESIGN], ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
-    _, resp = study_frames(result, ctx, [0])
-    return resp[list(OBJ)].to_numpy(float)[0]
 
 
 def refit_models(models, data, ctx, hyperparameters="fixed"):

@@ -149,6 +149,20 @@ def simulate_batch(designs, sample_ids, ctx):
     return study_frames(result, ctx, sample_ids)
 
 
+def baseline_objectives(ctx):
+    """The baseline design's (Table A1) full-model objectives, shape (n_obj,), for the hypervolume's reference
+    point (:func:`pipeline.moo.reference_from`); a failed baseline is an error that names the remedy."""
+    from ..model.parameters import BASELINE_DESIGN
+    from ..model.study import OBJECTIVES
+
+    base = simulate_batch(np.array([[float(BASELINE_DESIGN[k]) for k in DESIGN_VARIABLES]]), [0], ctx)[1].iloc[0]
+    F = base[[o.name for o in OBJECTIVES]].to_numpy(float)
+    if not np.all(np.isfinite(F)):
+        raise StageError(f"the baseline design failed on the full model ({base['message']}), so the "
+                         "audit.reference_factor rule has no point: set audit.reference_point: [f1, f2]")
+    return F
+
+
 def make_batches(samples, batch_size):
     """Fixed batches of consecutive sample ids: list of (batch_id, sample frame)."""
     ids = samples["sample_id"].to_numpy()
