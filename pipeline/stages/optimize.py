@@ -56,6 +56,7 @@ from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
 from ..model.study import CONSTRAINT_RESPONSE, OBJECTIVES, RESPONSES, crank_length_of
 from ..moo import Scalarization, non_dominated, spread_indices
 from ..moo.infill import exclusion
+from ..moo.repair import integer_levels, integer_repair
 from . import StageError
 
 #: Metamodels the objectives need.
@@ -192,22 +193,9 @@ def _integer_columns():
 
 
 def make_repair(lower, upper):
-    """A pymoo repair that rounds the integer columns (n) to the nearest level within the bounds."""
-    from pymoo.core.repair import Repair
-
-    cols = _integer_columns()
-    lo = np.ceil(np.asarray(lower, float)[cols])
-    hi = np.floor(np.asarray(upper, float)[cols])
-
-    class IntegerRepair(Repair):
-        """Rounds only the integer design variables; continuous columns pass untouched."""
-
-        def _do(self, problem, X, **kwargs):
-            X = np.array(X, dtype=float, copy=True)
-            X[:, cols] = np.clip(np.round(X[:, cols]), lo, hi)
-            return X
-
-    return IntegerRepair()
+    """A pymoo repair that rounds the integer columns (:data:`INTEGER_VARIABLES`) to their nearest level within
+    the bounds (:func:`pipeline.moo.repair.integer_repair`)."""
+    return integer_repair(_integer_columns(), lower, upper)
 
 
 def make_problem(study: SurrogateStudy, lower, upper):
@@ -310,18 +298,19 @@ def _merit(study, scal, X):
     return scal.value(F), violation(G), p
 
 
-def _polish_level(study, scal, x0, n_level, method, lower, upper):
-    """Minimise the scalarization over the continuous variables with n fixed; returns the design."""
+def _polish_level(study, scal, x0, level, method, lower, upper):
+    """Minimise the scalarization over the continuous variables with the integer ones held at ``level`` (one
+    value per integer variable); returns the design."""
     from scipy.optimize import minimize
 
-    cont = [j for j in range(len(DESIGN_VARIABLES)) if j not in _integer_columns()]
+    ints = _integer_columns()
+    cont = [j for j in range(len(DESIGN_VARIABLES)) if j not in ints]
     lo, span = lower[cont], upper[cont] - lower[cont]
-    nj = _integer_columns()[0]
 
     def design(u):
         x = np.array(x0, dtype=float, copy=True)
         x[cont] = lo + np.clip(u, 0.0, 1.0) * span
-        x[nj] = n_level
+        x[ints] = level
         return x[None, :]
 
     def parts(u):
@@ -349,8 +338,9 @@ def _polish_level(study, scal, x0, n_level, method, lower, upper):
 def polish(study, scal, x_start, method, lower, upper):
     """Local polish of the chosen point; returns (design, record).
 
-    n is held at the start point's level, then at its neighbouring levels
-    (within the bounds); the best polished design that satisfies every
+    The integer variables are held at the start point's levels, then at the
+    neighbouring level of each in turn (:func:`pipeline.moo.repair.integer_levels`,
+    within the bounds); the best polished design that satisfies every
     constraint replaces the start point only if it lowers the scalarization
     (or the start point violates a constraint).
     """
@@ -361,18 +351,18 @@ def polish(study, scal, x_start, method, lower, upper):
     if method == "none":
         record["message"] = "polish disabled (optimize.polish = none)"
         return x_start, record
-    nj = _integer_columns()[0]
-    n0 = int(round(x_start[nj]))
-    levels = [n for n in (n0, n0 - 1, n0 + 1) if lower[nj] <= n <= upper[nj]]
+    levels = integer_levels(x_start, _integer_columns(), lower, upper)
     best, best_v, messages = None, math.inf, []
-    for n in levels:
-        x, msg = _polish_level(study, scal, x_start, n, method, lower, upper)
+    for level in levels:
+        x, msg = _polish_level(study, scal, x_start, level, method, lower, upper)
         v, cv, _ = _merit(study, scal, x[None, :])
         ok = cv[0] <= 0.0
-        messages.append(f"n={n}: {msg}; scalarization {v[0]:.6g}{'' if ok else ', infeasible'}")
+        held = ", ".join(f"{name}={val}" for name, val in zip(INTEGER_VARIABLES, level))
+        messages.append(f"{held}: {msg}; scalarization {v[0]:.6g}{'' if ok else ', infeasible'}")
         if ok and v[0] < best_v:
             best, best_v = x, float(v[0])
-    record["n_levels_tried"] = levels
+    # the levels tried: one value each with one integer variable, else one {name: value} each
+    record["n_levels_tried"] = [lv[0] if len(lv) == 1 else dict(zip(INTEGER_VARIABLES, lv)) for lv in levels]
     accept = best is not None and (cv0[0] > 0.0 or best_v < v0[0] - IMPROVEMENT_TOL)
     if accept:
         record.update(improved=True, scalarization_after=best_v)

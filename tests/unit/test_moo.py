@@ -75,3 +75,21 @@ def test_farthest_picks_spread_and_skip_known_designs():
     picks = farthest_picks(U, 2, known)
     assert picks == [2, 3]
     assert list(is_new(U, known)) == [False, True, True, True]
+
+
+def test_integer_repair_rounds_only_the_integer_columns_of_any_mask():
+    from pipeline.moo.repair import integer_repair
+
+    X = np.array([[0.26, 2.6, 7.4, 0.5], [0.74, 9.9, -3.0, 0.25]])
+    out = integer_repair([1, 2], [0, 2, 0, 0], [1, 5, 6, 1])._do(None, X)
+    assert out[:, [0, 3]] == pytest.approx(X[:, [0, 3]])  # continuous columns untouched
+    assert out[:, 1].tolist() == [3.0, 5.0] and out[:, 2].tolist() == [6.0, 0.0]  # rounded, then clipped
+    assert integer_repair([], [0], [1])._do(None, X[:, :1]) == pytest.approx(X[:, :1])
+
+
+def test_integer_levels_step_one_variable_at_a_time_within_the_bounds():
+    from pipeline.moo.repair import integer_levels
+
+    x = np.array([0.3, 2.0, 5.0])
+    assert integer_levels(x, [1, 2], [0, 2, 1], [1, 4, 5]) == [(2, 5), (3, 5), (2, 4)]  # 1 and 6 are outside
+    assert integer_levels(np.array([0.1, 3.2]), [1], [0, 2], [1, 5]) == [(3,), (2,), (4,)]
