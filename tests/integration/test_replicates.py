@@ -43,3 +43,16 @@ def test_bad_seed_lists_are_refused(seeds, words):
     with pytest.raises(ConfigError) as e:
         parse_config({"replicates": {"seeds": seeds}})
     assert "\n" not in str(e.value) and all(w in str(e.value) for w in words)
+
+
+def test_isu_replicates_command_and_its_bad_input(smoke_run, capsys):
+    from pipeline.cli import main
+
+    cfg, folder = smoke_run
+    sets = ["--set", f"run.data_dir={cfg.run.data_dir}", "--set", f"replicates.seeds=[{cfg.sample.seed}]"]
+    assert main(["replicates", "--config", str(SMOKE_CONFIG), *sets]) == 0
+    out = capsys.readouterr().out.strip()
+    assert out.endswith("replicates.csv (1 seeds)") and (folder.path / "replicates.csv").exists()
+    assert main(["replicates", "--config", str(SMOKE_CONFIG), "--set", "replicates.seeds=[]"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "replicates.seeds" in err and "\n" not in err
