@@ -25,6 +25,7 @@ from .model.parameters import (CHARGE_CHOICES, CHECK_VALVE_CHOICES, DESIGN_VARIA
                                ISUParameters, temperature_problem)
 from .model.ride import RideSettings
 from .model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, StudySettings
+from .moo.selection import selection_names
 from .surrogates import DEFAULT_CANDIDATES, METAMODELS, REFIT_MODES, REGIME_READINGS
 
 #: The stages ``isu run`` / ``make all`` run, in order (the on-demand ``audit`` is not among them).
@@ -242,7 +243,7 @@ class SimulateSection(_Section):
 #: Responses a metamodel can be fitted to: the study's objectives and its constraint response.
 RESPONSE_NAMES = tuple(r.name for r in RESPONSES)
 #: How optimize picks a point of the front: the knee, a weighted sum, or one objective under a bound.
-SELECTIONS = ("knee", "weighted", *(f"{o.name}_bound" for o in OBJECTIVES))
+SELECTIONS = selection_names(o.name for o in OBJECTIVES)  # the rules of pipeline.moo.selection
 
 
 class FitSection(_Section):

@@ -102,8 +102,8 @@ REASONS = ("proposal", "miss", "boundary", "front", "front_check", "final")
 OBJ = tuple(o.name for o in OBJECTIVES)
 HISTORY_COLUMNS = ["round", "designs_added", *(f"added_{r}" for r in REASONS[:4]), "designs_simulated",
                    *(c for o in OBJ for c in (f"{o}_pred", f"{o}_full", f"rel_error_{o}")), "within_tolerance",
-                   "refuted", "refuted_front", "refuted_total", "hypervolume", "hv_rel_change", "status", "added", "simulate_time_s",
-                   "refit_time_s", "optimize_time_s", "time_s"]
+                   "refuted", "refuted_front", "refuted_total", "hypervolume", "hv_rel_change", "status", "added",
+                   "simulate_time_s", "refit_time_s", "optimize_time_s", "time_s"]
 
 
 def tolerances(section):
@@ -233,7 +233,8 @@ def _exclusion(zones):
 
 def _reoptimise(models, data, pareto, refuted, missed, section, ctx, tol):
     """Refit on ``data``, then NSGA-II and the polish from the last front, outside the zones still refuted and
-    with the proposal's margin from the regime boundary: (models, pareto, optimum, refit s, optimize s).
+    with the proposal's margin from the regime boundary: (models, pareto, optimum, the zones' exclusion,
+    refit s, optimize s); the next round plans outside the same zones.
 
     After a miss the hyperparameters (and the classifier's form) fitted where the regime was unseen are
     searched again from the current ones: the metamodels learn from it, not only from its data.
@@ -241,11 +242,11 @@ def _reoptimise(models, data, pareto, refuted, missed, section, ctx, tol):
     t0 = time.perf_counter()
     models = refit_models(models, data, ctx, section.hyperparameters_after_miss if missed else section.hyperparameters)
     t_fit = time.perf_counter() - t0
-    zones = _still_refuted(refuted, models, tol)
+    exclude = _exclusion(_still_refuted(refuted, models, tol))
     pareto, optimum = optimize(models, ctx.config.optimize, ctx, start=pareto[list(DESIGN_VARIABLES)].to_numpy(float),
-                               n_gen=section.n_gen, exclude=_exclusion(zones),
+                               n_gen=section.n_gen, exclude=exclude,
                                max_stop_probability=section.proposal_stop_probability)
-    return models, pareto, optimum, t_fit, time.perf_counter() - t0 - t_fit
+    return models, pareto, optimum, exclude, t_fit, time.perf_counter() - t0 - t_fit
 
 
 def refine(responses, models, pareto, optimum, section, ctx, full_model):
@@ -282,13 +283,13 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
     data = responses.copy()
     hv_prev = hv0 = _front_hv(data, ref)
     next_id = int(responses["sample_id"].max()) + 1 if len(responses) else 0
-    infill, history, refuted, misses = [], [], [], []
+    infill, history, refuted, misses, exclude = [], [], [], [], _exclusion([])
     status, reason, added = "off", "refine.max_rounds = 0: the rounds are off (the proposal is the initial one)", 0
     for k in range(1, section.max_rounds + 1):
         t0 = time.perf_counter()
         m = min(section.batch_size, section.max_designs - added)
         X, why, preds, proposal_is_new = plan_round(models, pareto, optimum, data, misses, m, section, ctx, k,
-                                                    ref, exclude=_exclusion(_still_refuted(refuted, models, tol)))
+                                                    ref, exclude=exclude)
         resp = full_model(X, why, next_id, k) if len(X) else data.iloc[:0].assign(round=np.int64(k), reason="")
         t_sim = time.perf_counter() - t0
         row = {"round": k, "designs_added": len(X),
@@ -309,7 +310,7 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
         t_fit = t_opt = 0.0
         status, reason = _stopping(row, added, section, tol)
         if status is None:
-            models, pareto, optimum, t_fit, t_opt = _reoptimise(models, data, pareto, refuted, row["refuted"],
+            models, pareto, optimum, exclude, t_fit, t_opt = _reoptimise(models, data, pareto, refuted, row["refuted"],
                                                                 section, ctx, tol)
         row.update(status=status or "continue", simulate_time_s=round(t_sim, 3),
                    refit_time_s=round(t_fit, 3), optimize_time_s=round(t_opt, 3),
