@@ -4,27 +4,27 @@ Everything downstream receives typed sections; nothing else reads YAML. A
 bad value raises :class:`ConfigError` with one line naming the key, the value
 and what is allowed; the CLI prints it and exits with code 2.
 
-(Over 400 lines on purpose: the schema is one concept, and a reader of
-``configs/paper.yaml`` finds every section's keys, defaults and checks here,
-in the order of the file.)
+The stages' sections are here; the sections of the problem the config names
+(top-level key ``problem``, :mod:`pipeline.problems`) are the problem's own
+(the ISU's: :mod:`pipeline.problems.isu.config`), joined to these into one
+validated :class:`Config` per problem.
 """
 from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import hashlib
 import json
 import math
 from pathlib import Path
 from typing import Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, create_model, field_validator,
+                      model_validator)
 
 from . import graph, yamlio
-from .model.parameters import (CHARGE_CHOICES, CHECK_VALVE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES,
-                               ISUParameters, temperature_problem)
-from .model.ride import RideSettings
-from .model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, StudySettings
+from .problems import DEFAULT_PROBLEM, PROBLEMS, problem_class
 from .moo.selection import selection_names
 from .surrogates import DEFAULT_CANDIDATES, METAMODELS, REFIT_MODES, REGIME_READINGS
 
@@ -36,11 +36,13 @@ STAGES = graph.default_stages()
 LINEAGE = {name: graph.lineage_params(name) for name in graph.stage_names()}
 
 
-def code_digest(stage: str) -> str:
-    """Hash of the package sources the outputs of ``stage`` depend on (:func:`pipeline.graph.code_globs`)."""
+def code_digest(stage: str, problem: str = DEFAULT_PROBLEM) -> str:
+    """Hash of the package sources the outputs of ``stage`` depend on (:func:`pipeline.graph.code_globs`;
+    ``@code`` is the problem's own, its class's ``CODE``)."""
     root = Path(__file__).parent
-    paths = {p for pattern in graph.code_globs(stage) for p in root.glob(pattern)
-             if p.is_file() and "__pycache__" not in p.parts}
+    own = problem_class(problem).CODE
+    globs = [g for pattern in graph.code_globs(stage) for g in (own if pattern == "@code" else (pattern,))]
+    paths = {p for pattern in globs for p in root.glob(pattern) if p.is_file() and "__pycache__" not in p.parts}
     h = hashlib.sha256()
     for path in sorted(paths):
         h.update(path.relative_to(root).as_posix().encode())
@@ -52,171 +54,19 @@ class ConfigError(ValueError):
     """A configuration value that is not allowed (one line, names key, value and what is allowed)."""
 
 
-class _Section(BaseModel):
+class Section(BaseModel):
+    """A config section: unknown keys are errors, values frozen once validated."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def _in_model_range(temperatures_C):
-    for T in temperatures_C:
-        why = temperature_problem(T)
-        if why:
-            raise ValueError(f"temperature {T}: {why}")
-    return temperatures_C
+_Section = Section
 
 
 class RunSection(_Section):
     name: Optional[str] = None  # run folder under data_dir; default: the config file's stem
     data_dir: str = "data"
     jobs: int = Field(2, ge=1)  # stages `isu run` / `make all` runs side by side when their inputs are ready
-
-
-#: RideSection key -> RideSettings field (the config names carry the unit); the defaults are RideSettings'.
-_RIDE_FIELDS = {"max_step_s": "max_step", "min_steps_per_period": "min_steps_per_period", "max_time_s": "max_time",
-                "max_orbit": "max_orbit", "window_orbits": "window_orbits", "rms_rtol": "rms_rtol",
-                "state_tol": "state_tol", "shooting": "shooting", "start_travel": "start_travel",
-                "start_velocity": "start_velocity", "start_max_time_s": "start_max_time",
-                "law_table": "law_table"}
-_RIDE = RideSettings()
-_STUDY = StudySettings(conditions=())
-
-
-class RideSection(_Section):
-    """Numerical settings of the ride simulation (:class:`RideSettings`, whose defaults these are)."""
-
-    max_step_s: float = Field(_RIDE.max_step, gt=0)
-    min_steps_per_period: int = Field(_RIDE.min_steps_per_period, ge=8)
-    max_time_s: float = Field(_RIDE.max_time, gt=0)
-    max_orbit: int = Field(_RIDE.max_orbit, ge=1, le=32)
-    window_orbits: int = Field(_RIDE.window_orbits, ge=1)
-    rms_rtol: float = Field(_RIDE.rms_rtol, gt=0, lt=1)
-    state_tol: float = Field(_RIDE.state_tol, gt=0, lt=1)
-    shooting: bool = _RIDE.shooting
-    # The grid of starts of each condition (MODEL.md section 6.1; the worst reading runs them all):
-    start_travel: tuple[float, ...] = _RIDE.start_travel  # fractions of the travel to the stop on that side
-    start_velocity: tuple[float, ...] = _RIDE.start_velocity  # body velocity x_s'(0) [m/s]
-    start_max_time_s: float = Field(_RIDE.start_max_time, gt=0)  # cap of every start but rest [s]
-    law_table: bool = _RIDE.law_table  # the linkage's part of the law from per-design splines (exact to 1e-9)
-
-    @field_validator("start_travel", "start_velocity")
-    @classmethod
-    def _grid_of_starts(cls, v, info):
-        travel = info.field_name == "start_travel"
-        bad = [x for x in v if not math.isfinite(x) or (travel and not -1.0 <= x <= 1.0)]
-        if bad:
-            raise ValueError(f"{bad[0]!r} is not allowed: need " + ("fractions of the travel to the stop on that "
-                             "side, in [-1, 1]" if travel else "finite body velocities [m/s]"))
-        if 0.0 not in v or len(set(v)) != len(v):
-            raise ValueError("need distinct values, 0 among them (the start from rest)")
-        return v
-
-    def settings(self) -> RideSettings:
-        return RideSettings(**{field: getattr(self, key) for key, field in _RIDE_FIELDS.items()})
-
-
-class ModelSection(_Section):
-    eos: Literal[EOS_CHOICES] = "bb"
-    charge: Literal[CHARGE_CHOICES] = "recharged"
-    check_valve: Literal[CHECK_VALVE_CHOICES] = "compression"
-    parameters: dict[str, float] = Field(default_factory=dict)  # overrides of Table A1 (ISUParameters fields)
-    ride: RideSection = RideSection()
-
-    @field_validator("parameters")
-    @classmethod
-    def _known_parameters(cls, v):
-        names = [n for n in ISUParameters.field_names() if n not in ("charge", "check_valve")]
-        for key in v:
-            if key not in names:
-                close = difflib.get_close_matches(key, names, n=3)
-                hint = f"; did you mean {', '.join(close)}?" if close else f"; allowed: {', '.join(names)}"
-                raise ValueError(f"unknown parameter {key!r}{hint}")
-        try:
-            ISUParameters(**v)
-        except ValueError as e:
-            raise ValueError(str(e)) from None
-        return v
-
-    def isu_parameters(self) -> ISUParameters:
-        return ISUParameters(charge=self.charge, check_valve=self.check_valve, **self.parameters)
-
-
-class StudySection(_Section):
-    """The study's conditions, objectives and constraints (:class:`StudySettings`, whose defaults these are)."""
-
-    temperatures_C: list[float] = Field(default_factory=lambda: [20.0, 70.0, 120.0], min_length=1)
-    frequencies_Hz: list[float] = Field(default_factory=lambda: [1.0, 2.0, 3.0], min_length=1)
-    amplitude_m: float = Field(0.05, gt=0)
-    robustness_weight: float = Field(_STUDY.robustness_weight, ge=0)  # lambda in f1 = mu + lambda sigma
-    deviation: Literal["population", "sample"] = _STUDY.deviation
-    rms_limit_m_s2: float = Field(_STUDY.rms_limit, gt=0)
-    L2_min_m: float = Field(_STUDY.L2_min, gt=0)
-    L2_max_m: float = Field(_STUDY.L2_max, gt=0)
-    orbit: Literal[ORBIT_CHOICES] = _STUDY.orbit  # worst: every steady state (MODEL.md 7) | from_rest: the paper's
-
-    @field_validator("frequencies_Hz")
-    @classmethod
-    def _positive_f(cls, v):
-        for f in v:
-            if not f > 0:
-                raise ValueError(f"frequency {f}: must be > 0 Hz")
-        return v
-
-    @field_validator("temperatures_C")
-    @classmethod
-    def _model_temperatures(cls, v):
-        return _in_model_range(v)
-
-    @model_validator(mode="after")
-    def _l2_order(self):
-        if not self.L2_min_m < self.L2_max_m:
-            raise ValueError(f"L2_min_m={self.L2_min_m} must be below L2_max_m={self.L2_max_m}")
-        return self
-
-    def settings(self, temperatures_C=None, frequencies_Hz=None, amplitude_m=None, orbit=None) -> StudySettings:
-        """The study settings, over the full grid of temperatures x frequencies.
-
-        Parameters
-        ----------
-        temperatures_C, frequencies_Hz : list of float, optional
-            Conditions instead of the section's (the CLI's ``--temperature``,
-            ``--frequency``) [degC], [Hz].
-        amplitude_m : float, optional
-            Road amplitude instead of the section's [m].
-        orbit : {"worst", "from_rest"}, optional
-            The reading instead of the section's (the CLI's ``--orbit``).
-        """
-        pick = lambda given, own: own if given is None else given
-        return StudySettings.grid(pick(temperatures_C, self.temperatures_C), pick(frequencies_Hz, self.frequencies_Hz),
-                                  pick(amplitude_m, self.amplitude_m), robustness_weight=self.robustness_weight,
-                                  deviation=self.deviation, rms_limit=self.rms_limit_m_s2, L2_min=self.L2_min_m,
-                                  L2_max=self.L2_max_m, orbit=pick(orbit, self.orbit))
-
-
-class DesignSpaceSection(_Section):
-    """Bounds of the design variables: L1, L3, Dz, Dd in m, n an integer count."""
-
-    L1: tuple[float, float] = (0.35, 0.60)
-    L3: tuple[float, float] = (0.20, 0.36)
-    Dz: tuple[float, float] = (0.002, 0.006)
-    Dd: tuple[float, float] = (0.004, 0.012)
-    n: tuple[int, int] = (2, 5)
-
-    @model_validator(mode="after")
-    def _ordered(self):
-        for name in DESIGN_VARIABLES:
-            lo, hi = getattr(self, name)
-            if not lo < hi:
-                raise ValueError(f"{name}: lower bound {lo} must be below upper bound {hi}")
-            if not lo > 0:
-                raise ValueError(f"{name}: lower bound {lo} must be > 0")
-        return self
-
-    def bounds(self):
-        """(lower, upper) arrays in DESIGN_VARIABLES order."""
-        import numpy as np
-
-        lo = np.array([getattr(self, k)[0] for k in DESIGN_VARIABLES], dtype=float)
-        hi = np.array([getattr(self, k)[1] for k in DESIGN_VARIABLES], dtype=float)
-        return lo, hi
 
 
 class SampleSection(_Section):
@@ -240,17 +90,12 @@ class SimulateSection(_Section):
         return self
 
 
-#: Responses a metamodel can be fitted to: the study's objectives and its constraint response.
-RESPONSE_NAMES = tuple(r.name for r in RESPONSES)
-#: How optimize picks a point of the front: the knee, a weighted sum, or one objective under a bound.
-SELECTIONS = selection_names(o.name for o in OBJECTIVES)  # the rules of pipeline.moo.selection
-
-
 class FitSection(_Section):
     """Metamodel candidates, validation and selection (:mod:`pipeline.stages.fit`)."""
 
     candidates: list[Literal[METAMODELS]] = Field(default_factory=lambda: list(DEFAULT_CANDIDATES), min_length=1)
-    responses: list[Literal[RESPONSE_NAMES]] = Field(default_factory=lambda: list(RESPONSE_NAMES), min_length=1)
+    # responses a metamodel is fitted to (names of the problem's responses; default: every one)
+    responses: Optional[list[str]] = Field(None, min_length=1)
     test_fraction: float = Field(0.2, gt=0, lt=1)
     cv_folds: int = Field(5, ge=2)
     criterion: Literal["r2", "rmse"] = "r2"
@@ -290,21 +135,19 @@ class OptimizeSection(_Section):
     pop_size: int = Field(100, ge=4)
     n_gen: int = Field(200, ge=1)
     seed: int = 2025
-    selection: Literal[SELECTIONS] = "knee"
-    # for "weighted": one weight per objective (OBJECTIVES order), on objectives normalised over the front
-    weights: tuple[float, ...] = (1.0 / len(OBJECTIVES),) * len(OBJECTIVES)
+    # knee | weighted | <objective>_bound (pipeline.moo.selection; checked against the problem's objectives)
+    selection: str = "knee"
+    # for "weighted": one weight per objective (the problem's order), on objectives normalised over the front;
+    # default: equal weights
+    weights: Optional[tuple[float, ...]] = None
     bound: Optional[float] = None  # for "<objective>_bound": minimise the other objectives under it
     polish: Literal["slsqp", "nelder-mead", "none"] = "slsqp"
     # the recommendation's decision set: verified-front designs within this share of the front's range of it
     decision_share: float = Field(0.02, ge=0, le=1)
 
-    @field_validator("weights")
-    @classmethod
-    def _one_weight_per_objective(cls, v):
-        names = ", ".join(o.name for o in OBJECTIVES)
-        if len(v) != len(OBJECTIVES) or any(not w >= 0 for w in v):
-            raise ValueError(f"weights {list(v)}: need {len(OBJECTIVES)} weights >= 0, one per objective ({names})")
-        return v
+    def objective_weights(self, n_objectives: int) -> tuple[float, ...]:
+        """The weights, equal ones when none are given."""
+        return self.weights if self.weights is not None else (1.0 / n_objectives,) * n_objectives
 
     @model_validator(mode="after")
     def _bound_given(self):
@@ -364,19 +207,6 @@ class VerifySection(_Section):
         raise ValueError("must be an integer >= 0 or 'all' (0 or 'all': every Pareto point)")
 
 
-class TrajectoriesSection(_Section):
-    """The baseline runs the report's figures draw (Figs. 7-12)."""
-
-    amplitude_m: float = Field(0.2, gt=0)  # Figs. 10-11 of the paper use 0.2 m
-    frequency_Hz: float = Field(3.0, gt=0)
-    temperatures_C: list[float] = Field(default_factory=lambda: [20.0, 120.0], min_length=1)
-
-    @field_validator("temperatures_C")
-    @classmethod
-    def _model_temperatures(cls, v):
-        return _in_model_range(v)
-
-
 class AuditSection(_Section):
     """NSGA-II on the full model, run on demand (``make audit``; :mod:`pipeline.stages.audit`).
 
@@ -391,69 +221,14 @@ class AuditSection(_Section):
     n_jobs: int = Field(2, ge=1)  # parallel simulations (not in the lineage: same results)
     batch_size: int = Field(10, ge=1)  # designs per worker call and per checkpoint (not in the lineage)
     reference_factor: float = Field(1.1, gt=0)  # reference point = this x the baseline's full-model (f1, f2)
-    reference_point: Optional[tuple[float, float]] = None  # explicit (f1 [m/s^2], f2 [N]) instead of the factor
+    reference_point: Optional[tuple[float, ...]] = None  # explicit, one value per objective, instead of the factor
 
     @field_validator("reference_point")
     @classmethod
     def _finite_positive(cls, v):
         if v is not None and not all(math.isfinite(x) and x > 0 for x in v):
-            raise ValueError("need [f1, f2], finite and > 0 (m/s^2, N), or null for the reference_factor rule")
+            raise ValueError("need one value per objective, finite and > 0, or null for the reference_factor rule")
         return v
-
-
-class TerrainSection(_Section):
-    """The terrain study (MODEL.md section 9; optional: :class:`~.model.terrain.TerrainStudySettings` and
-    :class:`~.model.terrain.TerrainSettings`, whose defaults these are). No stage reads it yet;
-    ``isu evaluate --config`` and ``isu ride-limit --config`` do."""
-
-    road_class: str = "D"
-    speeds_m_s: list[float] = Field(default_factory=lambda: [5.0, 10.0, 15.0], min_length=1)
-    temperatures_C: list[float] = Field(default_factory=lambda: [20.0, 70.0, 120.0], min_length=1)
-    seeds: list[int] = Field(default_factory=lambda: [1, 2, 3], min_length=1)
-    robustness_weight: float = Field(3.0, ge=0)  # lambda in f1 = mu + lambda sigma of a_w
-    deviation: Literal["population", "sample"] = "population"
-    L2_min_m: float = Field(0.13, gt=0)
-    L2_max_m: float = Field(0.19, gt=0)
-    limit_class: str = "E"  # the ride-limiting speed: ISO 8608 class, a_w limit, grid of speeds, temperature
-    limit_m_s2: float = Field(1.0, gt=0)
-    limit_speeds_m_s: list[float] = Field(default_factory=lambda: [float(v) for v in range(2, 21, 2)], min_length=1)
-    limit_temperature_C: float = 20.0
-    sample_rate_Hz: float = Field(2000.0, ge=2000.0)  # of x_s'' for the Wk filter (MODEL.md 9: at least 2 kHz)
-    samples_per_step: int = Field(4, ge=1)  # the RK4 step: samples_per_step / sample_rate_Hz, at most 2.5 ms
-    t_settle_s: float = Field(10.0, ge=0)
-    t_window_s: float = Field(60.0, gt=0)
-    start: Literal["static", "level"] = "static"  # at rest on the road (MODEL.md 9) or at x_s(0) = 0
-
-    @field_validator("seeds")
-    @classmethod
-    def _seeds(cls, v):
-        if any(s < 0 for s in v):
-            raise ValueError(f"seed {min(v)}: road seeds must be >= 0")
-        return v
-
-    @model_validator(mode="after")
-    def _settings_hold(self):
-        self.settings()
-        self.numerics()
-        return self
-
-    def settings(self, **changes):
-        """The terrain study's settings (``changes``: TerrainStudySettings fields instead of the section's)."""
-        from .model.terrain import TerrainStudySettings
-
-        own = dict(road_class=self.road_class, speeds=self.speeds_m_s, temperatures_C=self.temperatures_C,
-                   seeds=self.seeds, robustness_weight=self.robustness_weight, deviation=self.deviation,
-                   L2_min=self.L2_min_m, L2_max=self.L2_max_m, limit_class=self.limit_class, limit=self.limit_m_s2,
-                   limit_speeds=self.limit_speeds_m_s, limit_temperature_C=self.limit_temperature_C)
-        own.update({k: v for k, v in changes.items() if v is not None})
-        return TerrainStudySettings(**own)
-
-    def numerics(self):
-        """The runs' numerical settings (:class:`~.model.terrain.TerrainSettings`)."""
-        from .model.terrain import TerrainSettings
-
-        return TerrainSettings(sample_rate=self.sample_rate_Hz, samples_per_step=self.samples_per_step,
-                               t_settle=self.t_settle_s, t_window=self.t_window_s, start=self.start)
 
 
 class ReportSection(_Section):
@@ -476,10 +251,10 @@ class ReplicatesSection(_Section):
 
 
 class Config(_Section):
+    """The stages' sections; :func:`config_model` adds those of the problem ``problem`` names."""
+
+    problem: str = DEFAULT_PROBLEM  # the problem studied (pipeline.problems): isu-sine, the paper's study
     run: RunSection = RunSection()
-    model: ModelSection = ModelSection()
-    study: StudySection = StudySection()
-    design_space: DesignSpaceSection = DesignSpaceSection()
     sample: SampleSection = SampleSection()
     simulate: SimulateSection = SimulateSection()
     fit: FitSection = FitSection()
@@ -487,11 +262,9 @@ class Config(_Section):
     optimize: OptimizeSection = OptimizeSection()
     refine: RefineSection = RefineSection()
     verify: VerifySection = VerifySection()
-    trajectories: TrajectoriesSection = TrajectoriesSection()
     audit: AuditSection = AuditSection()
     report: ReportSection = ReportSection()
     replicates: ReplicatesSection = ReplicatesSection()
-    terrain: Optional[TerrainSection] = None  # the terrain study (MODEL.md 9), only where a config asks for it
     _notes: tuple = PrivateAttr(default=())  # what parse_config changed, for the CLI to say (n_jobs capped)
 
     @property
@@ -502,22 +275,75 @@ class Config(_Section):
     def lineage_hash(self, stage: str) -> str:
         """Hash of the config keys and the code the outputs of ``stage`` depend on (:data:`LINEAGE`)."""
         full = self.model_dump(mode="json")
+        own = problem_class(self.problem).LINEAGE
+        keys = [k for key in LINEAGE[stage] for k in (own.get(key, ()) if key.startswith("@") else (key,))]
         picked = {}
-        for key in LINEAGE[stage]:
+        for key in ("problem", *keys):
             node = full
             for part in key.split("."):
-                node = node[part]
-            picked[key] = node
-        picked["code"] = code_digest(stage)
+                node = node.get(part) if isinstance(node, dict) else None
+            if node is not None or key in full:  # a key of another problem's sections is not this one's lineage
+                picked[key] = node
+        picked["code"] = code_digest(stage, self.problem)
         return hashlib.sha256(json.dumps(picked, sort_keys=True).encode()).hexdigest()[:16]
 
     def digest(self) -> str:
-        # A config without the optional terrain section keeps the digest it had before the section existed.
-        dump = self.model_dump(mode="json", exclude={"terrain"} if self.terrain is None else None)
+        # Optional sections left out and the default problem keep the digest a config had before they existed.
+        dump = self.model_dump(mode="json")
+        for key in [k for k, v in dump.items() if v is None]:
+            dump.pop(key)
+        if dump.get("problem") == DEFAULT_PROBLEM:
+            dump.pop("problem")
         return hashlib.sha256(json.dumps(dump, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _format_error(err: ValidationError, raw: dict) -> str:
+@functools.lru_cache(maxsize=None)
+def config_model(problem: str = DEFAULT_PROBLEM) -> type:
+    """The :class:`Config` of ``problem``: the stages' sections and the problem's (``SECTIONS`` of its class)."""
+    cls = problem_class(problem)
+    fields = {name: (typ, default) for name, (typ, default) in cls.SECTIONS.items()}
+    name = f"Config_{problem.replace('-', '_')}"
+    model = create_model(name, __base__=Config, __module__=__name__, **fields)
+    globals()[name] = model  # so that a config pickles (workers receive it)
+    return model
+
+
+def __getattr__(name):
+    """``Config_<problem>`` on first use (an unpickling worker looks it up here)."""
+    for problem in PROBLEMS:
+        if name == f"Config_{problem.replace('-', '_')}":
+            return config_model(problem)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _check_against_problem(cfg) -> None:
+    """The stage settings that name responses or objectives, against the problem's (ValueError, one line)."""
+    cls = problem_class(cfg.problem)
+    responses, objectives = tuple(cls.RESPONSE_NAMES), tuple(cls.OBJECTIVE_NAMES)
+    for name in cfg.fit.responses or ():
+        if name not in responses:
+            raise ConfigError(f"config error: fit.responses: {name!r} is not a response of problem {cfg.problem!r}; "
+                              f"allowed: {', '.join(responses)}")
+    if cfg.fit.responses is not None and len(set(cfg.fit.responses)) != len(cfg.fit.responses):
+        raise ConfigError(f"config error: fit.responses={cfg.fit.responses!r}: each response once")
+    rules = selection_names(objectives)
+    if cfg.optimize.selection not in rules:
+        raise ConfigError(f"config error: optimize.selection={cfg.optimize.selection!r}: allowed {', '.join(rules)}")
+    w = cfg.optimize.weights
+    if w is not None and (len(w) != len(objectives) or any(not x >= 0 for x in w)):
+        raise ConfigError(f"config error: optimize.weights={list(w)!r}: need {len(objectives)} weights >= 0, one per "
+                          f"objective ({', '.join(objectives)})")
+    ref = cfg.audit.reference_point
+    if ref is not None and len(ref) != len(objectives):
+        raise ConfigError(f"config error: audit.reference_point={list(ref)!r}: need one value per objective "
+                          f"({', '.join(objectives)})")
+    for name in objectives:
+        if not hasattr(cfg.refine, f"tol_{name}"):
+            raise ConfigError(f"config error: refine has no tolerance tol_{name} for objective {name!r} of problem "
+                              f"{cfg.problem!r}")
+
+
+def _format_error(err: ValidationError, raw: dict, model=None) -> str:
     e = err.errors()[0]
     loc = ".".join(str(p) for p in e["loc"])
     node = raw
@@ -530,7 +356,7 @@ def _format_error(err: ValidationError, raw: dict) -> str:
         pass
     msg = e["msg"].removeprefix("Value error, ")
     if e["type"] == "extra_forbidden":
-        section_fields = _fields_at(e["loc"][:-1])
+        section_fields = _fields_at(e["loc"][:-1], model)
         close = difflib.get_close_matches(str(e["loc"][-1]), section_fields, n=3)
         hint = f"did you mean {', '.join(close)}?" if close else f"allowed keys: {', '.join(section_fields)}"
         return f"config error: unknown key {loc!r}; {hint}"
@@ -539,8 +365,8 @@ def _format_error(err: ValidationError, raw: dict) -> str:
     return f"config error: {loc}={value!r}: {msg}"
 
 
-def _fields_at(loc):
-    model = Config
+def _fields_at(loc, model=None):
+    model = model or config_model(DEFAULT_PROBLEM)
     for part in loc:
         ann = model.model_fields.get(part)
         if ann is None or not isinstance(ann.annotation, type) or not issubclass(ann.annotation, BaseModel):
@@ -573,10 +399,15 @@ def parse_config(raw: dict, default_name: str = "run") -> Config:
     """Validate a config mapping; raises ConfigError with one line."""
     if not isinstance(raw, dict):
         raise ConfigError("config error: the file must hold a mapping of sections")
+    problem = raw.get("problem", DEFAULT_PROBLEM)
+    if problem not in PROBLEMS:
+        raise ConfigError(f"config error: problem={problem!r}: allowed {', '.join(PROBLEMS)}")
+    model = config_model(problem)
     try:
-        cfg = Config.model_validate(raw)
+        cfg = model.model_validate(raw)
     except ValidationError as err:
-        raise ConfigError(_format_error(err, raw)) from None
+        raise ConfigError(_format_error(err, raw, model)) from None
+    _check_against_problem(cfg)
     if cfg.run.name is None:
         cfg = cfg.model_copy(update={"run": cfg.run.model_copy(update={"name": default_name})})
     return _cap_jobs(cfg)
@@ -622,31 +453,3 @@ def load_config(path, overrides=()) -> Config:
                           "with at least `run: {name: ...}`")
     raw = apply_overrides(raw, overrides)
     return parse_config(raw, default_name=path.stem)
-
-
-class ModelContext:
-    """What the full model needs, built once from a validated config.
-
-    Attributes
-    ----------
-    config : Config
-        The whole validated config (for stages that need other sections).
-    params : ISUParameters
-    eos : str
-    ride : RideSettings
-    study : StudySettings
-    lower, upper : ndarray, shape (5,)
-        Design bounds in DESIGN_VARIABLES order.
-    """
-
-    def __init__(self, cfg: Config):
-        self.config = cfg
-        self.params = cfg.model.isu_parameters()
-        self.eos = cfg.model.eos
-        self.ride = cfg.model.ride.settings()
-        self.study = cfg.study.settings()
-        self.lower, self.upper = cfg.design_space.bounds()
-
-    def condition_labels(self):
-        """Column names of the per-condition RMS values, e.g. ``rms_T20_f1``."""
-        return [f"rms_T{c.temperature_C:g}_f{c.frequency_Hz:g}" for c in self.study.conditions]

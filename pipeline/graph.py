@@ -16,11 +16,12 @@ target.
 
 The stage function contract::
 
-    run(inputs: dict[str, object], section, ctx: ModelContext, **resources) -> dict[str, object]
+    run(inputs: dict[str, object], section, problem: Problem, **resources) -> dict[str, object]
 
 ``inputs`` maps the node's input artifact names (with extension) to their
-contents, ``section`` is the node's config section, ``ctx`` the
-:class:`~pipeline.config.ModelContext` (``ctx.config`` is the whole config),
+contents, ``section`` is the node's config section (None when the problem has
+no such section), ``problem`` the :class:`~pipeline.problem.Problem` the config
+names (``problem.config`` is the whole config),
 ``resources`` the node's :attr:`Node.resources`; the function returns exactly
 the node's outputs. What an artifact name holds in memory is fixed by its
 form (:mod:`pipeline.artifacts` reads and writes it): ``*.parquet`` and
@@ -58,11 +59,15 @@ class Node:
         (see :func:`make_file`).
     params : tuple of str
         Config keys its own computation reads: a section (``"sample"``) or a
-        dotted key (``"simulate.max_failed_share"``). Its lineage is these and
-        the params of every upstream node.
+        dotted key (``"simulate.max_failed_share"``), or a placeholder of the
+        problem's keys (``"@space"``: what its design space and derived
+        quantities read; ``"@model"``: what its full model reads;
+        ``"@figures"``: what its own figures read; each problem class's
+        ``LINEAGE``). Its lineage is these and the params of every upstream node.
     code : tuple of str
-        Source globs relative to ``pipeline/``; its code digest covers these
-        and the code of every upstream node.
+        Source globs relative to ``pipeline/``, or ``"@code"``, the problem's
+        own (its class's ``CODE``); its code digest covers these and the code
+        of every upstream node.
     section : str or None
         Config section passed to the function (None: the node's name).
     on_demand : bool
@@ -94,18 +99,19 @@ class Node:
         return self.section or self.name
 
 
-_MODEL_CODE = "model/**/*.py"  # the full model, pure functions (incl. the ride package)
+_MODEL_CODE = "@code"  # the problem's full model (the ISU's: pipeline/model/, pure functions, and its package)
+_SEAM_CODE = ("problem.py", "problems/__init__.py")
 
 #: The stages in run order (a topological order: every input is written by an earlier node).
 GRAPH: tuple[Node, ...] = (
     Node("sample", "pipeline.stages.sample:run",
          inputs=(), outputs=("samples.parquet",),
-         params=("design_space", "sample", "model.parameters"),  # L2 of each design needs Table A1
-         code=("stages/sample.py", "model/study.py", "model/kinematics.py", "model/parameters.py")),
+         params=("@space", "sample"),
+         code=("stages/sample.py", *_SEAM_CODE, _MODEL_CODE)),
     Node("simulate", "pipeline.stages.simulate:run",
          inputs=("samples.parquet",), outputs=("simulations.parquet", "responses.parquet"),
-         params=("model", "study", "simulate.max_failed_share"),  # n_jobs, batch_size: same results
-         code=("stages/simulate.py", "workers.py", _MODEL_CODE), resources=("store",)),
+         params=("@model", "simulate.max_failed_share"),  # n_jobs, batch_size: same results
+         code=("stages/simulate.py", "evaluation.py", "workers.py", _MODEL_CODE), resources=("store",)),
     Node("fit", "pipeline.stages.fit:run",
          inputs=("responses.parquet",), outputs=("validation.csv", "predictions.csv", "metamodels_initial"),
          params=("fit",), code=("stages/fit.py", "surrogates/*.py", "jsonable.py")),
@@ -131,13 +137,13 @@ GRAPH: tuple[Node, ...] = (
     Node("trajectories", "pipeline.stages.trajectories:run",  # the baseline's runs, the chosen optimum's basins
          inputs=("optimum.json",),
          outputs=("trajectories.parquet", "static_curves.parquet", "trajectories.json", "basins.parquet"),
-         params=("model", "study", "trajectories"),  # Fig. 12 and the basins run at the study amplitude
+         params=("@model", "@figures"),  # Fig. 12 and the basins run at the study amplitude
          code=("stages/trajectories.py", "paper.py", "jsonable.py", _MODEL_CODE), section="trajectories"),
     Node("audit", "pipeline.stages.audit:run",  # NSGA-II on the full model: thousands of designs, on demand
          inputs=(), outputs=("audit_front.csv", "audit.json"),
-         params=("model", "study", "design_space", "audit.pop_size", "audit.n_gen", "audit.seed",
+         params=("@model", "@space", "audit.pop_size", "audit.n_gen", "audit.seed",
                  "audit.reference_factor", "audit.reference_point"),  # n_jobs, batch_size: same results
-         code=("stages/audit.py", "stages/optimize.py", "stages/simulate.py", "moo/*.py", "workers.py", "jsonable.py",
+         code=("stages/audit.py", "moo/*.py", "evaluation.py", "workers.py", "jsonable.py", *_SEAM_CODE,
                _MODEL_CODE),
          resources=("store",), on_demand=True),
     Node("report", "pipeline.stages.report:run",

@@ -20,17 +20,14 @@ import pandas as pd
 from . import graph
 from .artifacts import RunFolder, atomic_path
 from .config import load_config
-from .model.parameters import DESIGN_VARIABLES
-from .model.study import OBJECTIVES
 from .moo import hypervolume, verified_front
+from .moo.designs import design_columns, pipeline_designs
+from .problem import objective_names
+from .problems import problem_of
 from .runner import run_all
-from .stages.audit import pipeline_designs
 
-OBJ = tuple(o.name for o in OBJECTIVES)
 #: The stages each replicate runs: what the recommendation and its verification depend on.
 STAGES = graph.upstream("verify")
-#: Figures of the spread over the seeds.
-SPREAD_COLUMNS = (*OBJ, "hypervolume")
 
 
 def seed_config(path, overrides, seed):
@@ -44,19 +41,21 @@ def seed_config(path, overrides, seed):
 
 def summary_row(folder: RunFolder, seed, reference_hv=None):
     """One replicate's row of ``replicates.csv`` from its run folder's artifacts."""
+    problem = problem_of(folder.config)
+    OBJ, names = objective_names(problem), problem.space.names
     responses, infill = folder.read("responses.parquet"), folder.read("infill.parquet")
     ver, opt = folder.read("verification.csv"), folder.read("optimum.json")
     hist = folder.read("refine_history.csv")
     rec = ver[ver["role"] == "optimum"].iloc[0]
-    designs = pipeline_designs(responses, ver, infill)
-    F = designs[list(OBJ)].to_numpy(float)[verified_front(designs, OBJ, DESIGN_VARIABLES)]
+    designs = pipeline_designs(responses, ver, design_columns(problem), infill)
+    F = designs[list(OBJ)].to_numpy(float)[verified_front(designs, OBJ, names)]
     ref = np.array([opt["refine"]["reference_point"][o] for o in OBJ], float)
     hv = hypervolume(F, ref)
     prop = opt.get("proposal") or {}
     verified = prop.get("verified") or {}
     row = {"seed": int(seed), "run": folder.path.name, "refine_status": opt["refine"]["status"],
            "rounds": int(len(hist)), "refuted_proposals": int(hist["refuted"].sum()) if len(hist) else 0,
-           **{v: rec[v] for v in DESIGN_VARIABLES},
+           **{v: rec[v] for v in names},
            **{o: float(rec[o]) for o in OBJ},
            **{f"{o}_stated": float(opt[o]) for o in OBJ},
            "feasible": bool(rec["feasible"]),
@@ -68,16 +67,18 @@ def summary_row(folder: RunFolder, seed, reference_hv=None):
     return row
 
 
-def spread(table):
-    """Mean, standard deviation (sample), minimum and maximum over the seeds of :data:`SPREAD_COLUMNS`."""
-    cols = [c for c in SPREAD_COLUMNS if c in table]
+def spread(table, names=("f1", "f2")):
+    """Mean, standard deviation (sample), minimum and maximum over the seeds of the objectives ``names`` and the
+    hypervolume."""
+    cols = [c for c in (*names, "hypervolume") if c in table]
     return pd.DataFrame({"statistic": ["mean", "std", "min", "max"],
                          **{c: [table[c].mean(), table[c].std(ddof=1) if len(table) > 1 else 0.0, table[c].min(),
                                 table[c].max()] for c in cols}})
 
 
-def markdown(table, stats, section, n_designs_limit=None):
-    """``replicates.md``: the report's section on the seeds."""
+def markdown(table, stats, section, problem, n_designs_limit=None):
+    """``replicates.md``: the report's section on the seeds (design variables in their labels' units)."""
+    OBJ, space = objective_names(problem), problem.space
     def md(df):
         head = "| " + " | ".join(map(str, df.columns)) + " |"
         rule = "|" + "---|" * len(df.columns)
@@ -85,11 +86,12 @@ def markdown(table, stats, section, n_designs_limit=None):
                 for r in df.itertuples(index=False)]
         return "\n".join([head, rule, *body])
 
-    show = table[["seed", "refine_status", "rounds", "refuted_proposals", *DESIGN_VARIABLES, *OBJ, "decision_set",
+    show = table[["seed", "refine_status", "rounds", "refuted_proposals", *space.names, *OBJ, "decision_set",
                   "designs", "hypervolume", "hypervolume_share"]].copy()
-    for v in ("Dz", "Dd"):
-        show[v] = show[v] * 1e3
-    show = show.rename(columns={"Dz": "Dz [mm]", "Dd": "Dd [mm]"})
+    for v, scale, label in zip(space.names, space.scales, space.labels):
+        if scale != 1.0:
+            show[v] = show[v] * scale
+            show = show.rename(columns={v: label})
     lines = ["## Replicates: the study on other sample seeds", "",
              f"The study's stages up to verify with sample.seed in {section.seeds}, each in its own run folder. "
              "f1 and f2 are the recommendation's full-model values as the verify stage reran them; the "
@@ -115,11 +117,12 @@ def replicates(path, overrides=(), log=print):
         folder = run_all(cfg, log=log, stages=STAGES)
         rows.append(summary_row(folder, seed, section.reference_hypervolume))
     table = pd.DataFrame(rows)
-    stats = spread(table)
+    problem = problem_of(base)
+    stats = spread(table, objective_names(problem))
     out = RunFolder(base).path
     out.mkdir(parents=True, exist_ok=True)
     with atomic_path(out / "replicates.csv") as tmp:
         table.to_csv(tmp, index=False)
     with atomic_path(out / "replicates.md") as tmp:
-        tmp.write_text(markdown(table, stats, section))
+        tmp.write_text(markdown(table, stats, section, problem))
     return table

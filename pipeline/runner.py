@@ -10,7 +10,8 @@ import time
 from . import graph
 from .artifacts import RunFolder, remove_temporary
 from .checkpoints import BatchStore, RoundStores
-from .config import STAGES, Config, ModelContext
+from .config import STAGES, Config
+from .problems import problem_of
 from .stages import StageError
 
 #: Outputs of each stage (used to skip stages that are up to date).
@@ -39,7 +40,7 @@ def stage_function(node: graph.Node):
     return func
 
 
-def call_stage(node: graph.Node, cfg: Config, folder: RunFolder, ctx: ModelContext, read=None) -> dict:
+def call_stage(node: graph.Node, cfg: Config, folder: RunFolder, problem, read=None) -> dict:
     """Read the inputs of ``node`` (its optional ones when they are current), run its function, check it
     returned exactly its outputs. ``read`` (a dict) receives the content digest of each input read."""
     names = [*node.inputs, *(name for name in node.optional if folder.is_current(name))]
@@ -47,7 +48,7 @@ def call_stage(node: graph.Node, cfg: Config, folder: RunFolder, ctx: ModelConte
     if read is not None:
         read.update({name: folder.content(name) for name in names})
     resources = {kind: _resource(kind, node, cfg, folder) for kind in node.resources}
-    out = stage_function(node)(inputs, getattr(cfg, node.section_name), ctx, **resources)
+    out = stage_function(node)(inputs, getattr(cfg, node.section_name, None), problem, **resources)
     missing = [name for name in node.outputs if name not in out]
     extra = [name for name in out if name not in node.outputs]
     if missing or extra:
@@ -75,11 +76,11 @@ def run_stage(stage: str, cfg: Config, log=print, skip_current=False):
             remove_temporary(folder.path, name)
             if (folder.path / name).is_dir():
                 remove_temporary(folder.path / name)
-        ctx = ModelContext(cfg)
+        problem = problem_of(cfg)
         t0 = time.perf_counter()
         log(f"[{cfg.run.name}] {stage} ...")
         read = {}
-        out = call_stage(node, cfg, folder, ctx, read=read)
+        out = call_stage(node, cfg, folder, problem, read=read)
         for name in node.outputs:
             folder.write(name, out[name], stage, inputs=read)
         dt = time.perf_counter() - t0

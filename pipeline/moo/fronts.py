@@ -77,3 +77,10 @@ def spread_indices(F, k, keep=()):
         picked.append(int(j))
         free = free[free != j]
     return np.sort(np.asarray(picked, dtype=int))
+
+
+def front_rows(pareto, front_points, names):
+    """Positions of the ``pareto`` rows the verify stage simulates: ``front_points`` spread along the front
+    (:func:`spread_indices` on the predicted objectives ``<name>_pred`` of ``names``; "all" or 0: every row)."""
+    k = 0 if front_points == "all" else int(front_points)
+    return spread_indices(pareto[[f"{name}_pred" for name in names]].to_numpy(float), k)

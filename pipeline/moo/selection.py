@@ -129,3 +129,15 @@ def decision_set(F, chosen, share):
     span = np.where(rng > 0, rng, 1.0)
     close = np.all(np.abs(F - F[chosen]) <= share * span, axis=1)
     return np.flatnonzero(close)
+
+
+def make_scalarization(section, F_front, names):
+    """The selection rule of an optimize ``section`` (:class:`Scalarization`) on the front ``F_front`` of the
+    objectives ``names``; a rule the front cannot take is a StageError naming the setting."""
+    from ..errors import StageError
+
+    try:
+        return Scalarization(section.selection, F_front, weights=section.objective_weights(len(names)),
+                             bound=section.bound, names=tuple(names))
+    except ValueError as e:
+        raise StageError(f"optimize.{e}") from None

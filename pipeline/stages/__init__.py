@@ -1,11 +1,11 @@
 """Pipeline stages: each a function of (its inputs, its config section) -> outputs.
 
-Every stage module exposes ``run(inputs, section, ctx, **resources) -> dict``
+Every stage module exposes ``run(inputs, section, problem, **resources) -> dict``
 (the contract is in :mod:`pipeline.graph`, which declares each stage's
 inputs, outputs and config keys). No stage reads or writes files itself;
 :mod:`pipeline.runner` does, through :mod:`pipeline.artifacts`.
 """
 
+from ..errors import StageError
 
-class StageError(RuntimeError):
-    """A stage cannot produce a meaningful result (the message says why and what to do)."""
+__all__ = ["StageError"]

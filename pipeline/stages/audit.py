@@ -1,11 +1,11 @@
 """Stage (on demand, not in ``make all``): NSGA-II on the full model, the yardstick of the surrogate pipeline.
 
-The optimize stage's NSGA-II (:func:`~pipeline.stages.optimize.run_nsga2`:
+The optimize stage's NSGA-II (:func:`~pipeline.moo.nsga.run_nsga2`:
 the same pymoo problem, integer repair and scaled constraints, built by
-:class:`~pipeline.stages.optimize.SurrogateStudy`) with the full model in
+:class:`~pipeline.moo.predicted.SurrogateStudy`) with the full model in
 place of the metamodels: :class:`FullModel` serves ``predict`` by running
 each population through the simulate stage's parallel batches
-(:func:`~pipeline.stages.simulate.simulate`). Its own budget (``audit``
+(:func:`~pipeline.evaluation.simulate`). Its own budget (``audit``
 section, default population 40 x 25 generations = 1,000 designs).
 
 Resumable: every batch of every generation is checkpointed in the stage's
@@ -21,9 +21,9 @@ designs the audit evaluated (full-model values), and ``audit.json``
 (budget, designs and simulations used, wall time, hypervolume and its
 reference point, the front's knee point, best f1 and f2).
 
-The comparison with the surrogate pipeline (:func:`pipeline_designs`,
-:func:`pipeline.moo.verified_front`, :func:`pipeline.moo.hypervolume`, :func:`compare_fronts`) is pure and
-is drawn by the report. Reference point of every hypervolume: the ``audit``
+The comparison with the surrogate pipeline (:func:`pipeline.moo.designs.pipeline_designs`,
+:func:`pipeline.moo.verified_front`, :func:`pipeline.moo.hypervolume`,
+:func:`pipeline.moo.designs.compare_fronts`) is pure and is drawn by the report. Reference point of every hypervolume: the ``audit``
 section's rule (:func:`reference_point`), by default ``reference_factor`` 1.1 x the baseline design's
 full-model (f1, f2) (the baseline of Table A1; the audit simulates it
 itself, the same numbers the verify stage reports for it), or an explicit
@@ -37,23 +37,23 @@ import time
 import numpy as np
 import pandas as pd
 
+from ..evaluation import baseline_objectives, simulate
 from ..jsonable import jsonable
-from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
-from ..model.study import OBJECTIVES
 from ..moo import Scalarization, hypervolume, reference_from, verified_front
-from .optimize import RMS_RESPONSE, SurrogateStudy, run_nsga2
-from .simulate import baseline_objectives, simulate
+from ..moo.designs import design_columns
+from ..moo.nsga import run_nsga2
+from ..moo.predicted import SurrogateStudy
+from ..problem import modelled_limits, objective_names
 
-OBJ = tuple(o.name for o in OBJECTIVES)
-#: Full-model responses NSGA-II reads (objectives and the RMS constraint).
-SERVED = (*OBJ, RMS_RESPONSE)
-#: Columns of ``audit_front.csv``.
-FRONT_COLUMNS = ["eval_id", "generation", *DESIGN_VARIABLES, "L2", *OBJ, RMS_RESPONSE, "feasible"]
-#: Columns a table of full-model designs needs for its verified front (:func:`pipeline.moo.verified_front`).
-DESIGN_COLUMNS = [*DESIGN_VARIABLES, "L2", *OBJ, RMS_RESPONSE, "feasible"]
-#: verification.csv roles that are designs the surrogate pipeline found (the baseline and the paper's
-#: optimum are references: simulated, counted, but not on its front).
-FOUND_ROLES = ("optimum", "proposal", "pareto")
+
+def served(problem):
+    """Full-model responses NSGA-II reads: the objectives and the limited responses (the ISU's max_rms)."""
+    return (*objective_names(problem), *(lim.name for lim in modelled_limits(problem)))
+
+
+def front_columns(problem):
+    """Columns of ``audit_front.csv``."""
+    return ["eval_id", "generation", *design_columns(problem)]
 
 
 # --------------------------------------------------------------------------- the full model as "metamodels"
@@ -83,16 +83,14 @@ class _Window:
         return self.store.set_aside(self.offset + b)
 
 
-def _integer_rounded(X):
+def _integer_rounded(X, space):
     X = np.array(X, dtype=float, copy=True)
-    for name in INTEGER_VARIABLES:
-        j = DESIGN_VARIABLES.index(name)
-        X[:, j] = np.round(X[:, j])
+    X[:, space.integer] = np.round(X[:, space.integer])
     return X
 
 
 class FullModel:
-    """The full model behind the metamodel interface: ``models()[name].predict(X)`` for f1, f2, max_rms.
+    """The full model behind the metamodel interface: ``models()[name].predict(X)`` for :func:`served`.
 
     Each new population X is simulated once (the three responses share it),
     in batches of ``section.batch_size`` designs on ``section.n_jobs``
@@ -100,15 +98,15 @@ class FullModel:
 
     Parameters
     ----------
-    ctx : ModelContext
+    problem : Problem
     section : AuditSection
     store : BatchStore
         ``done()``, ``save(batch_id, sims, responses)``, ``load(batch_ids)``.
     """
 
-    def __init__(self, ctx, section, store):
-        self.ctx, self.store = ctx, store
-        self.sim_section = ctx.config.simulate.model_copy(
+    def __init__(self, problem, section, store):
+        self.problem, self.store = problem, store
+        self.sim_section = problem.config.simulate.model_copy(
             update={"n_jobs": section.n_jobs, "batch_size": section.batch_size, "progress": False})
         self.frames = []  # responses of each evaluated population, in order
         self.next_id = self.next_batch = 0
@@ -116,21 +114,21 @@ class FullModel:
         self._last = None  # (X bytes, responses) of the latest population
 
     def evaluate(self, X):
-        """Full-model responses of designs X, shape (k, 5): a DataFrame of the simulate stage's columns."""
+        """Full-model responses of designs X, shape (k, d): a DataFrame of the simulate stage's columns."""
         X = np.ascontiguousarray(X, dtype=float)
         key = X.tobytes()
         if self._last is not None and self._last[0] == key:
             return self._last[1]
         k, bs = len(X), self.sim_section.batch_size
-        samples = pd.DataFrame(X, columns=list(DESIGN_VARIABLES))
+        samples = self.problem.space.frame(X)
         samples.insert(0, "sample_id", np.arange(self.next_id, self.next_id + k, dtype=np.int64))
         n_batches = math.ceil(k / bs)
         window = _Window(self.store, self.next_batch, n_batches)
         loaded = len(window.done())
-        _, resp = simulate(samples, self.sim_section, self.ctx, window)
-        if not np.array_equal(resp[list(DESIGN_VARIABLES)].to_numpy(float), _integer_rounded(X)):
+        _, resp = simulate(samples, self.sim_section, self.problem, window)
+        if not np.array_equal(self.problem.space.array(resp), _integer_rounded(X, self.problem.space)):
             self.batches["replaced"] += loaded  # checkpoints of another search: simulate this population anew
-            _, resp = simulate(samples, self.sim_section, self.ctx, _Window(self.store, self.next_batch, n_batches,
+            _, resp = simulate(samples, self.sim_section, self.problem, _Window(self.store, self.next_batch, n_batches,
                                                                           trust=False))
             loaded = 0
         resp.insert(1, "generation", np.int64(len(self.frames)))
@@ -144,12 +142,12 @@ class FullModel:
 
     def models(self):
         """Response name -> object with ``predict(X) -> ndarray (k,)`` (what SurrogateStudy needs)."""
-        return {name: _Served(self, name) for name in SERVED}
+        return {name: _Served(self, name) for name in served(self.problem)}
 
     def history(self):
         """Every evaluated design in order: ``eval_id`` (= sample_id), ``generation``, the responses' columns."""
         if not self.frames:
-            return pd.DataFrame(columns=["eval_id", "generation", *DESIGN_COLUMNS])
+            return pd.DataFrame(columns=front_columns(self.problem))
         return pd.concat(self.frames, ignore_index=True).rename(columns={"sample_id": "eval_id"})
 
 
@@ -163,67 +161,7 @@ class _Served:
 
 # --------------------------------------------------------------------------- fronts and hypervolume
 
-def pipeline_designs(responses, verification, infill=None):
-    """Every design the surrogate pipeline ran on the full model, with its full-model values.
-
-    Parameters
-    ----------
-    responses : DataFrame
-        ``responses.parquet`` (the sample).
-    verification : DataFrame
-        ``verification.csv``; its rows of :data:`FOUND_ROLES` join the table,
-        the baseline and the paper's optimum (references) do not.
-    infill : DataFrame, optional
-        ``infill.parquet`` of the refine stage (the responses' columns).
-
-    Returns
-    -------
-    DataFrame
-        ``source`` (sample, infill, verify:<role>) and :data:`DESIGN_COLUMNS`.
-    """
-    parts = [responses.assign(source="sample")]
-    if infill is not None and len(infill):
-        parts.append(infill.assign(source="infill"))
-    found = verification[verification["role"].isin(FOUND_ROLES)]
-    parts.append(found.assign(source="verify:" + found["role"].astype(str)))
-    return pd.concat([p[["source", *DESIGN_COLUMNS]] for p in parts], ignore_index=True)
-
-
-def pipeline_cost(responses, verification, infill=None):
-    """Designs and simulations the surrogate pipeline spent: ``(distinct designs, design runs)``.
-
-    Distinct designs over the sample, the infill and every verified row (the
-    baseline and the paper's optimum included); design runs count a design
-    each time a stage simulated it (verify re-runs the optimum).
-    """
-    cols = list(DESIGN_VARIABLES)
-    parts = [responses[cols], verification[cols]] + ([infill[cols]] if infill is not None else [])
-    designs = pd.concat(parts, ignore_index=True)
-    runs = len(responses) + (len(infill) if infill is not None else 0) + len(verification[cols].drop_duplicates())
-    return int(len(designs.drop_duplicates())), int(runs)
-
-
-def compare_fronts(F_surrogate, F_direct, ref):
-    """Hypervolumes of the two verified fronts on the same reference point and their ratio.
-
-    Parameters
-    ----------
-    F_surrogate, F_direct : array_like, shape (k, n_obj)
-        Full-model (f1, f2) of the surrogate pipeline's and of the audit's front.
-    ref : array_like, shape (n_obj,)
-
-    Returns
-    -------
-    dict
-        ``hypervolume_surrogate``, ``hypervolume_direct``, ``ratio``
-        (surrogate / direct; NaN when the direct front has none), ``reference_point``.
-    """
-    hs, hd = hypervolume(F_surrogate, ref), hypervolume(F_direct, ref)
-    return {"hypervolume_surrogate": hs, "hypervolume_direct": hd, "ratio": hs / hd if hd > 0 else math.nan,
-            "reference_point": [float(r) for r in ref]}
-
-
-def reference_point(section, ctx):
+def reference_point(section, problem):
     """The hypervolume's reference point, its rule and the baseline's full-model objectives (None when explicit),
     by :func:`pipeline.moo.reference_from` (one rule for refine, the audit and the report).
 
@@ -231,20 +169,19 @@ def reference_point(section, ctx):
     -------
     (ndarray (n_obj,), str, dict or None)
     """
-    ref, rule, F = reference_from(section, lambda: baseline_objectives(ctx))
-    return ref, rule, None if F is None else dict(zip(OBJ, map(float, F)))
+    ref, rule, F = reference_from(section, lambda: baseline_objectives(problem))
+    return ref, rule, None if F is None else dict(zip(objective_names(problem), map(float, F)))
 
 
 # --------------------------------------------------------------------------- the stage
 
-def _point(row):
-    """A front row as a JSON record: design, L2, objectives, max_rms, eval_id."""
-    design = {k: (int(row[k]) if k in INTEGER_VARIABLES else float(row[k])) for k in DESIGN_VARIABLES}
-    return jsonable({"design": design, "eval_id": int(row["eval_id"]), "L2": float(row["L2"]),
-                     **{k: float(row[k]) for k in (*OBJ, RMS_RESPONSE)}})
+def _point(row, problem):
+    """A front row as a JSON record: design, eval_id, derived quantities, objectives, limited responses."""
+    return jsonable({"design": problem.space.record(row), "eval_id": int(row["eval_id"]),
+                     **{k: float(row[k]) for k in (*problem.derived_names, *served(problem))}})
 
 
-def audit(section, ctx, store):
+def audit(section, problem, store):
     """NSGA-II on the full model; returns ``(front, record)`` (module docstring).
 
     Parameters
@@ -252,47 +189,47 @@ def audit(section, ctx, store):
     section : AuditSection
         ``pop_size``, ``n_gen``, ``seed``, ``n_jobs``, ``batch_size``,
         ``reference_factor``, ``reference_point``.
-    ctx : ModelContext
+    problem : Problem
     store : BatchStore
         The stage's checkpoints.
 
     Returns
     -------
     front : DataFrame
-        :data:`FRONT_COLUMNS`, sorted by f1.
+        :func:`front_columns`, sorted by the first objective.
     record : dict
         JSON-able: what ``audit.json`` holds.
     """
     t0 = time.perf_counter()
-    full = FullModel(ctx, section, store)
-    _, _, _, stats = run_nsga2(SurrogateStudy(full.models(), ctx), section, ctx.lower, ctx.upper)
+    full = FullModel(problem, section, store)
+    _, _, _, stats = run_nsga2(SurrogateStudy(full.models(), problem), section)
     seen = full.history()
-    front = seen.iloc[verified_front(seen, OBJ, DESIGN_VARIABLES)][FRONT_COLUMNS].reset_index(drop=True)
-    ref, rule, baseline = reference_point(section, ctx)
-    n_cond = len(ctx.study.conditions)
+    OBJ = objective_names(problem)
+    front = seen.iloc[verified_front(seen, OBJ, problem.space.names)][front_columns(problem)].reset_index(drop=True)
+    ref, rule, baseline = reference_point(section, problem)
+    n_cond = len(problem.condition_labels())
     record = {
         "budget": {"pop_size": section.pop_size, "n_gen": section.n_gen, "seed": section.seed,
                    "planned_designs": section.pop_size * section.n_gen},
-        "evaluations": int(len(seen)), "designs": int(len(seen[list(DESIGN_VARIABLES)].drop_duplicates())),
+        "evaluations": int(len(seen)), "designs": int(len(seen[list(problem.space.names)].drop_duplicates())),
         "simulations": int(len(seen) * n_cond), "n_conditions": n_cond,
         "reference_simulations": 0 if baseline is None else n_cond,
         "n_failed": int((seen["status"] != "ok").sum()), "n_feasible": int(seen["feasible"].astype(bool).sum()),
         "n_front": int(len(front)), "batches": full.batches, "nsga2": stats,
         "hypervolume": hypervolume(front[list(OBJ)].to_numpy(float), ref),
         "reference_point": dict(zip(OBJ, map(float, ref))), "reference_rule": rule, "baseline": baseline,
-        "knee": None, "best_f1": None, "best_f2": None,
+        "knee": None, **{f"best_{o}": None for o in OBJ},
     }
     if len(front):
         F = front[list(OBJ)].to_numpy(float)
         i, details = Scalarization("knee", F, names=OBJ).choose(F)
-        record.update(knee={**_point(front.iloc[i]), "definition": details["definition"]},
-                      best_f1=_point(front.iloc[int(np.argmin(F[:, 0]))]),
-                      best_f2=_point(front.iloc[int(np.argmin(F[:, 1]))]))
+        record.update(knee={**_point(front.iloc[i], problem), "definition": details["definition"]},
+                      **{f"best_{o}": _point(front.iloc[int(np.argmin(F[:, j]))], problem) for j, o in enumerate(OBJ)})
     record["wall_time_s"] = round(time.perf_counter() - t0, 3)
     return front, jsonable(record)
 
 
-def run(inputs, section, ctx, store):
+def run(inputs, section, problem, store):
     """Stage adapter (:mod:`pipeline.graph`): no inputs -> ``audit_front.csv``, ``audit.json``."""
-    front, record = audit(section, ctx, store)
+    front, record = audit(section, problem, store)
     return {"audit_front.csv": front, "audit.json": record}

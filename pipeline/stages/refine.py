@@ -84,57 +84,60 @@ import time
 import numpy as np
 import pandas as pd
 
-from ..model.parameters import DESIGN_VARIABLES
-from ..model.study import OBJECTIVES
+from ..evaluation import baseline_objectives, simulate
 from ..moo import hypervolume, reference_from, verified_front
+from ..moo.fronts import front_rows
 from ..moo.infill import zone_radius
-from .fit import Metamodels, refit
-from .optimize import front_rows, optimize
+from ..moo.optimum import optimize
+from ..problem import objective_names
+from ..surrogates.fitting import Metamodels, refit
 from .refine_plan import _unit, plan_final, plan_round
 from .refine_record import _record
-from .simulate import baseline_objectives, simulate
 
 #: Designs per worker call of the round's simulations (a round is small: one or two designs per call).
 INFILL_CHUNK = 2
 #: Why a design was added (``infill.parquet`` ``reason``), in the order a round plans them.
 REASONS = ("proposal", "miss", "boundary", "front", "front_check", "final")
 
-OBJ = tuple(o.name for o in OBJECTIVES)
-HISTORY_COLUMNS = ["round", "designs_added", *(f"added_{r}" for r in REASONS[:4]), "designs_simulated",
-                   *(c for o in OBJ for c in (f"{o}_pred", f"{o}_full", f"rel_error_{o}")), "within_tolerance",
-                   "refuted", "refuted_front", "refuted_total", "hypervolume", "hv_rel_change", "status", "added",
-                   "simulate_time_s", "refit_time_s", "optimize_time_s", "time_s"]
 
 
-def tolerances(section):
+def history_columns(names):
+    """Columns of ``refine_history.csv`` for the objectives ``names``."""
+    return ["round", "designs_added", *(f"added_{r}" for r in REASONS[:4]), "designs_simulated",
+            *(c for o in names for c in (f"{o}_pred", f"{o}_full", f"rel_error_{o}")), "within_tolerance",
+            "refuted", "refuted_front", "refuted_total", "hypervolume", "hv_rel_change", "status", "added",
+            "simulate_time_s", "refit_time_s", "optimize_time_s", "time_s"]
+
+
+def tolerances(section, names):
     """Objective name -> the refine section's relative tolerance (``tol_<name>``; a missing one is an error)."""
-    missing = [o for o in OBJ if not hasattr(section, f"tol_{o}")]
+    missing = [o for o in names if not hasattr(section, f"tol_{o}")]
     if missing:
         raise ValueError(f"refine has no tolerance for objective(s) {', '.join(missing)} (tol_<name>)")
-    return {o: float(getattr(section, f"tol_{o}")) for o in OBJ}
+    return {o: float(getattr(section, f"tol_{o}")) for o in names}
 
 
 # --------------------------------------------------------------------------- full model, metamodels
 
-def simulate_round(X, reasons, first_id, round_no, section, ctx, stores):
+def simulate_round(X, reasons, first_id, round_no, section, problem, stores):
     """Full-model responses of the round's designs (sample ids from ``first_id``, ``reason`` per row), resumable.
 
     The round's store is keyed by a digest of its designs, so a rerun that
     plans the same designs resumes its finished batches.
     """
-    samples = pd.DataFrame(X, columns=list(DESIGN_VARIABLES))
+    samples = problem.space.frame(X)
     samples.insert(0, "sample_id", np.arange(first_id, first_id + len(X), dtype=np.int64))
     plan = hashlib.sha256(np.ascontiguousarray(X, dtype=float).tobytes()).hexdigest()[:16]
     store = stores.round(round_no, plan, INFILL_CHUNK)
-    sim_section = ctx.config.simulate.model_copy(update={"n_jobs": section.n_jobs, "batch_size": INFILL_CHUNK,
+    sim_section = problem.config.simulate.model_copy(update={"n_jobs": section.n_jobs, "batch_size": INFILL_CHUNK,
                                                          "progress": False})
-    _, resp = simulate(samples, sim_section, ctx, store)
+    _, resp = simulate(samples, sim_section, problem, store)
     resp["round"] = np.int64(round_no)
     resp["reason"] = pd.Series(list(reasons), dtype=object).astype(str).to_numpy()
     return resp
 
 
-def refit_models(models, data, ctx, hyperparameters="fixed"):
+def refit_models(models, data, problem, hyperparameters="fixed"):
     """The metamodels of every response refit on ``data`` (the designs simulated so far).
 
     :func:`pipeline.stages.fit.refit`: each response keeps the kind the fit
@@ -142,14 +145,15 @@ def refit_models(models, data, ctx, hyperparameters="fixed"):
     default ``refine.hyperparameters``: ten designs more do not move a
     length scale fitted on hundreds; a round's refit takes ~1 s instead of
     ~12 s) or starts their search from them (``"warm"``), with the fit
-    stage's settings (``ctx.config.fit``).
+    stage's settings (``problem.config.fit``).
     """
-    out = refit(models, data, ctx.config.fit, ctx, hyperparameters=hyperparameters)
+    out = refit(models, data, problem.config.fit, problem, hyperparameters=hyperparameters)
     return Metamodels(out.models, out.selection)
 
 
-def _front_hv(table, ref):
-    return hypervolume(table[list(OBJ)].to_numpy(float)[verified_front(table, OBJ, DESIGN_VARIABLES)], ref)
+def _front_hv(table, ref, problem):
+    names = objective_names(problem)
+    return hypervolume(table[list(names)].to_numpy(float)[verified_front(table, names, problem.space.names)], ref)
 
 
 # --------------------------------------------------------------------------- the rounds
@@ -158,7 +162,7 @@ def _verdict(optimum, resp, proposal_is_new, hv, hv_prev, tol):
     """The history fields of a round that judge it: the errors at the proposal and the hypervolume."""
     row = {}
     within = proposal_is_new
-    for o in OBJ:
+    for o in tol:
         pred = float(optimum[f"{o}_pred"]) if optimum.get(f"{o}_pred") is not None else float("nan")
         full = float(resp[o].iloc[0]) if proposal_is_new else float("nan")
         err = (pred - full) / full if proposal_is_new and full != 0 else float("nan")
@@ -195,19 +199,19 @@ def _added(reasons, first_id):
     return "; ".join(parts)
 
 
-def _refuted(X, preds, resp, refuted, round_no, ctx, section, tol):
+def _refuted(X, preds, resp, refuted, round_no, problem, section, tol):
     """The round's designs planned on a prediction (the proposal, the front designs) that the full model
     refuted: an error above the tolerance in some objective. Each gets a zone (:func:`zone_radius`)."""
     out = []
     for i, pred in enumerate(preds):
         if pred is None or resp["status"].iloc[i] != "ok":
             continue
-        full = resp[list(OBJ)].iloc[i].to_numpy(float)
-        if np.all(np.abs(np.asarray(pred, float) - full) <= np.array([tol[o] for o in OBJ]) * np.abs(full)):
+        full = resp[list(tol)].iloc[i].to_numpy(float)
+        if np.all(np.abs(np.asarray(pred, float) - full) <= np.array(list(tol.values())) * np.abs(full)):
             continue
-        u = _unit(X[i], ctx)[0]
+        u = _unit(X[i], problem)[0]
         out.append({"design": X[i], "U": u, "sample_id": int(resp["sample_id"].iloc[i]), "round": round_no,
-                    "reason": resp["reason"].iloc[i].split(":")[0], "full": dict(zip(OBJ, map(float, full))),
+                    "reason": resp["reason"].iloc[i].split(":")[0], "full": dict(zip(tol, map(float, full))),
                     "radius": zone_radius(u, [r["U"] for r in refuted + out], section.refuted_radius)})
     return out
 
@@ -219,19 +223,19 @@ def _still_refuted(refuted, models, tol):
         return []
     X = np.array([r["design"] for r in refuted], float)
     wrong = np.zeros(len(refuted), bool)
-    for o in OBJ:
+    for o in tol:
         pred = np.asarray(models[o].predict(X), float).reshape(-1)
         full = np.array([r["full"][o] for r in refuted], float)
         wrong |= ~(np.abs(pred - full) <= tol[o] * np.abs(full))
     return [r for r, w in zip(refuted, wrong) if w]
 
 
-def _exclusion(zones):
-    return (np.array([z["U"] for z in zones]).reshape(-1, len(DESIGN_VARIABLES)),
+def _exclusion(zones, d):
+    return (np.array([z["U"] for z in zones]).reshape(-1, d),
             np.array([z["radius"] for z in zones], float))
 
 
-def _reoptimise(models, data, pareto, refuted, missed, section, ctx, tol):
+def _reoptimise(models, data, pareto, refuted, missed, section, problem, tol):
     """Refit on ``data``, then NSGA-II and the polish from the last front, outside the zones still refuted and
     with the proposal's margin from the regime boundary: (models, pareto, optimum, the zones' exclusion,
     refit s, optimize s); the next round plans outside the same zones.
@@ -240,16 +244,16 @@ def _reoptimise(models, data, pareto, refuted, missed, section, ctx, tol):
     searched again from the current ones: the metamodels learn from it, not only from its data.
     """
     t0 = time.perf_counter()
-    models = refit_models(models, data, ctx, section.hyperparameters_after_miss if missed else section.hyperparameters)
+    models = refit_models(models, data, problem, section.hyperparameters_after_miss if missed else section.hyperparameters)
     t_fit = time.perf_counter() - t0
-    exclude = _exclusion(_still_refuted(refuted, models, tol))
-    pareto, optimum = optimize(models, ctx.config.optimize, ctx, start=pareto[list(DESIGN_VARIABLES)].to_numpy(float),
+    exclude = _exclusion(_still_refuted(refuted, models, tol), len(problem.space))
+    pareto, optimum = optimize(models, problem.config.optimize, problem, start=problem.space.array(pareto),
                                n_gen=section.n_gen, exclude=exclude,
                                max_stop_probability=section.proposal_stop_probability)
     return models, pareto, optimum, exclude, t_fit, time.perf_counter() - t0 - t_fit
 
 
-def refine(responses, models, pareto, optimum, section, ctx, full_model):
+def refine(responses, models, pareto, optimum, section, problem, full_model):
     """The infill rounds, the front check and the recommendation (module docstring).
 
     Parameters
@@ -261,9 +265,9 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
     pareto, optimum : DataFrame, dict
         The optimize stage's front and optimum on ``models``.
     section : RefineSection
-    ctx : ModelContext
-        ``ctx.config.fit`` and ``ctx.config.optimize`` drive the refits and
-        reoptimisations, ``ctx.config.audit`` the hypervolume's reference point.
+    problem : Problem
+        ``problem.config.fit`` and ``problem.config.optimize`` drive the refits and
+        reoptimisations, ``problem.config.audit`` the hypervolume's reference point.
     full_model : callable
         ``full_model(X, reasons, first_id, round_no) -> DataFrame``: the
         full-model responses of designs X (the responses' columns, ``round``
@@ -274,21 +278,22 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
     -------
     infill, history, models, pareto, optimum
         ``infill``: the added designs (the responses' columns + ``round`` and
-        ``reason``); ``history``: :data:`HISTORY_COLUMNS`, one row per round;
+        ``reason``); ``history``: :func:`history_columns`, one row per round;
         the final metamodels, front and the ``optimum.json`` record
         (:func:`_record`).
     """
-    tol = tolerances(section)
-    ref, rule, _ = reference_from(ctx.config.audit, lambda: baseline_objectives(ctx))
+    names = objective_names(problem)
+    tol = tolerances(section, names)
+    ref, rule, _ = reference_from(problem.config.audit, lambda: baseline_objectives(problem))
     data = responses.copy()
-    hv_prev = hv0 = _front_hv(data, ref)
+    hv_prev = hv0 = _front_hv(data, ref, problem)
     next_id = int(responses["sample_id"].max()) + 1 if len(responses) else 0
-    infill, history, refuted, misses, exclude = [], [], [], [], _exclusion([])
+    infill, history, refuted, misses, exclude = [], [], [], [], _exclusion([], len(problem.space))
     status, reason, added = "off", "refine.max_rounds = 0: the rounds are off (the proposal is the initial one)", 0
     for k in range(1, section.max_rounds + 1):
         t0 = time.perf_counter()
         m = min(section.batch_size, section.max_designs - added)
-        X, why, preds, proposal_is_new = plan_round(models, pareto, optimum, data, misses, m, section, ctx, k,
+        X, why, preds, proposal_is_new = plan_round(models, pareto, optimum, data, misses, m, section, problem, k,
                                                     ref, exclude=exclude)
         resp = full_model(X, why, next_id, k) if len(X) else data.iloc[:0].assign(round=np.int64(k), reason="")
         t_sim = time.perf_counter() - t0
@@ -299,9 +304,9 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
         added += len(X)
         infill.append(resp)
         data = pd.concat([data, resp.drop(columns=["round", "reason"])], ignore_index=True)
-        hv = _front_hv(data, ref)
+        hv = _front_hv(data, ref, problem)
         row.update(designs_simulated=len(data), **_verdict(optimum, resp, proposal_is_new, hv, hv_prev, tol))
-        new_refuted = _refuted(X, preds, resp, refuted, k, ctx, section, tol)
+        new_refuted = _refuted(X, preds, resp, refuted, k, problem, section, tol)
         misses = [r for r in new_refuted if r["reason"] == "proposal"]  # their neighbourhoods: next round's
         refuted += new_refuted
         row["refuted_front"] = sum(r["reason"] != "proposal" for r in new_refuted)
@@ -311,40 +316,42 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
         status, reason = _stopping(row, added, section, tol)
         if status is None:
             models, pareto, optimum, exclude, t_fit, t_opt = _reoptimise(models, data, pareto, refuted, row["refuted"],
-                                                                section, ctx, tol)
+                                                                section, problem, tol)
         row.update(status=status or "continue", simulate_time_s=round(t_sim, 3),
                    refit_time_s=round(t_fit, 3), optimize_time_s=round(t_opt, 3),
                    time_s=round(time.perf_counter() - t0, 3))
         history.append(row)
         if status is not None:
             break
-    check = front_check(models, pareto, data, next_id, len(history) + 1, section, ctx, full_model, ref,
+    check = front_check(models, pareto, data, next_id, len(history) + 1, section, problem, full_model, ref,
                         section.max_designs - added)
     infill.append(check)
     data = pd.concat([data, check.drop(columns=["round", "reason"])], ignore_index=True)
     infill = pd.concat(infill, ignore_index=True)
-    history = pd.DataFrame(history, columns=HISTORY_COLUMNS)
+    history = pd.DataFrame(history, columns=history_columns(names))
     summary = {"status": status, "reason": reason, "rounds": len(history), "designs_added": int(added),
                "front_check_designs": int((check["reason"] == "front_check").sum()),
                "final_designs": int(check["reason"].str.startswith("final").sum()),
                "refuted": [{k: r[k] for k in ("sample_id", "round", "reason")} | {"zone_radius": r["radius"]}
                            for r in refuted],
-               "hypervolume_initial": hv0, "hypervolume_final": _front_hv(data, ref),
-               "reference_point": dict(zip(OBJ, map(float, ref))), "reference_rule": rule}
-    record = _record(optimum, infill, history, summary, data, responses, models, pareto, ctx)
+               "hypervolume_initial": hv0, "hypervolume_final": _front_hv(data, ref, problem),
+               "reference_point": dict(zip(names, map(float, ref))), "reference_rule": rule}
+    record = _record(optimum, infill, history, summary, data, responses, models, pareto, problem)
     return infill, history, models, pareto, record
 
 
-def front_check(models, pareto, data, first_id, round_no, section, ctx, full_model, ref, budget):
+def front_check(models, pareto, data, first_id, round_no, section, problem, full_model, ref, budget):
     """The designs after the rounds (:func:`~pipeline.stages.refine_plan.plan_final`), simulated with
     ``round`` = ``round_no``."""
-    X, reasons = plan_final(models, pareto, data, round_no, section, ctx, ref, budget, front_rows)
+    names = objective_names(problem)
+    X, reasons = plan_final(models, pareto, data, round_no, section, problem, ref, budget,
+                            lambda table, k: front_rows(table, k, names))
     if not len(X):
         return data.iloc[:0].assign(round=np.int64(round_no), reason="")
     return full_model(X, reasons, first_id, round_no)
 
 
-def run(inputs, section, ctx, round_stores):
+def run(inputs, section, problem, round_stores):
     """Stage adapter (:mod:`pipeline.graph`): ``responses.parquet``, ``metamodels_initial``,
     ``pareto_initial.csv``, ``optimum_initial.json`` -> ``infill.parquet``, ``refine_history.csv``,
     ``metamodels``, ``pareto.csv``, ``optimum.json``."""
@@ -353,10 +360,10 @@ def run(inputs, section, ctx, round_stores):
         models = Metamodels(models, {r: {"model": getattr(m, "name", type(m).__name__), "refit": "fit stage"}
                                      for r, m in models.items()})
     def full_model(X, reasons, first_id, round_no):
-        return simulate_round(X, reasons, first_id, round_no, section, ctx, round_stores)
+        return simulate_round(X, reasons, first_id, round_no, section, problem, round_stores)
 
     infill, history, models, pareto, optimum = refine(
         inputs["responses.parquet"], models, inputs["pareto_initial.csv"], inputs["optimum_initial.json"],
-        section, ctx, full_model)
+        section, problem, full_model)
     return {"infill.parquet": infill, "refine_history.csv": history, "metamodels": models,
             "pareto.csv": pareto, "optimum.json": optimum}

@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
-from ..model.study import OBJECTIVES, crank_length_of
 from ..moo import hypervolume, spread_indices, verified_front
 from ..moo.infill import farthest_picks, hypervolume_picks, is_new
-from .optimize import SurrogateStudy, optimistic_front
-
-OBJ = tuple(o.name for o in OBJECTIVES)
+from ..moo.nsga import optimistic_front
+from ..moo.predicted import SurrogateStudy
+from ..problem import exact_ok, objective_names
 #: Perturbations searched per design for boundary and miss designs, and their step [bound-widths].
 BOUNDARY_PERTURBATIONS = 32
 BOUNDARY_STEP = 0.05
@@ -24,32 +22,36 @@ LOCAL_STEP = 0.02
 FRONT_MIN_DISTANCE = 0.01
 FRONT_MIN_GAIN = 1e-4
 
-def _unit(X, ctx):
-    return (np.atleast_2d(np.asarray(X, float)) - ctx.lower) / (ctx.upper - ctx.lower)
+def _unit(X, problem):
+    return problem.space.to_unit(np.atleast_2d(np.asarray(X, float)))
 
 
-def _perturbations(X_centres, ctx, section, rng, n=BOUNDARY_PERTURBATIONS, step=BOUNDARY_STEP):
+def _designs(table, problem):
+    """The design columns of a table as an array (n, d)."""
+    return problem.space.array(table)
+
+
+def _perturbations(X_centres, problem, section, rng, n=BOUNDARY_PERTURBATIONS, step=BOUNDARY_STEP):
     """``n`` normal steps of ``step`` bound-widths around each centre in the continuous variables (the integer
-    ones kept), clipped to the bounds, with L2 within its limits."""
-    cont = np.array([v not in INTEGER_VARIABLES for v in DESIGN_VARIABLES])
-    U0 = np.repeat(_unit(X_centres, ctx), n, axis=0)
+    ones kept), clipped to the bounds, meeting the exact limits (the ISU's L2)."""
+    cont = ~problem.space.integer
+    U0 = np.repeat(_unit(X_centres, problem), n, axis=0)
     U = np.clip(U0 + cont * rng.normal(0.0, step, U0.shape), 0.0, 1.0)
-    X = ctx.lower + U * (ctx.upper - ctx.lower)
-    L2 = crank_length_of(X, ctx.params)
-    with np.errstate(invalid="ignore"):
-        ok = (L2 >= ctx.study.L2_min) & (L2 <= ctx.study.L2_max)
+    X = problem.space.from_unit(U)
+    ok = exact_ok(problem, X)
     return U[ok], X[ok]
 
 
-def regime_classifier(models):
-    """The first metamodel (the objectives first) that predicts the probability of the stop regime, or None."""
-    for name in (*OBJ, *models):
+def regime_classifier(models, names=()):
+    """The first metamodel (the objectives ``names`` first) that predicts the probability of the stop regime,
+    or None."""
+    for name in (*names, *models):
         if name in models and callable(getattr(models[name], "predict_proba_regime", None)):
             return models[name]
     return None
 
 
-def boundary_candidates(model, X_front, k, known_U, section, ctx, round_no):
+def boundary_candidates(model, X_front, k, known_U, section, problem, round_no):
     """Up to ``k`` designs near the front whose stop-regime probability is in ``section.uncertain_band``.
 
     Perturbations of the front designs (:func:`_perturbations`); the first is
@@ -58,41 +60,41 @@ def boundary_candidates(model, X_front, k, known_U, section, ctx, round_no):
     planned).
     """
     if k <= 0 or not len(X_front):
-        return np.empty((0, len(DESIGN_VARIABLES)))
-    U, X = _perturbations(X_front, ctx, section, np.random.default_rng([section.seed, round_no]))
+        return np.empty((0, len(problem.space)))
+    U, X = _perturbations(X_front, problem, section, np.random.default_rng([section.seed, round_no]))
     p = np.asarray(model.predict_proba_regime(X), float).reshape(-1)
     lo, hi = section.uncertain_band
     with np.errstate(invalid="ignore"):
         ok = (p >= lo) & (p <= hi) & is_new(U, known_U)
     U, p = U[ok], p[ok]
     picked = farthest_picks(U, k, known_U, first=int(np.argmin(np.abs(p - 0.5))) if len(p) else None)
-    return ctx.lower + U[picked] * (ctx.upper - ctx.lower)
+    return problem.space.from_unit(U[picked])
 
 
-def miss_candidates(X_miss, k, known_U, section, ctx, round_no):
+def miss_candidates(X_miss, k, known_U, section, problem, round_no):
     """Up to ``k`` designs around the refuted design ``X_miss``, farthest apart from each other and the known."""
     if k <= 0:
-        return np.empty((0, len(DESIGN_VARIABLES)))
-    U, _ = _perturbations(np.atleast_2d(X_miss), ctx, section, np.random.default_rng([section.seed, round_no, 1]))
+        return np.empty((0, len(problem.space)))
+    U, _ = _perturbations(np.atleast_2d(X_miss), problem, section, np.random.default_rng([section.seed, round_no, 1]))
     U = U[is_new(U, known_U)]
-    return ctx.lower + U[farthest_picks(U, k, known_U)] * (ctx.upper - ctx.lower)
+    return problem.space.from_unit(U[farthest_picks(U, k, known_U)])
 
 
 class _Batch:
     """Designs planned for a round with their reasons and predictions, distinct from each other and from those
     simulated."""
 
-    def __init__(self, known_U, ctx):
-        self.known, self.ctx, self.X, self.reasons, self.preds = known_U, ctx, [], [], []
+    def __init__(self, known_U, problem):
+        self.known, self.problem, self.X, self.reasons, self.preds = known_U, problem, [], [], []
 
     def taken(self):
         """Scaled designs simulated or planned."""
-        return np.vstack([self.known, _unit(self.X, self.ctx)]) if self.X else self.known
+        return np.vstack([self.known, _unit(self.X, self.problem)]) if self.X else self.known
 
     def add(self, x, reason, pred=None, tol=None):
         """Plan design ``x`` unless a design simulated or planned lies within ``tol`` (max-norm, bound-widths;
         default: the same design); ``pred``: the metamodels' objectives at it. True when added."""
-        if is_new(_unit(x, self.ctx), self.taken(), *(() if tol is None else (tol,)))[0]:
+        if is_new(_unit(x, self.problem), self.taken(), *(() if tol is None else (tol,)))[0]:
             self.X.append(np.asarray(x, float))
             self.reasons.append(reason)
             self.preds.append(pred)
@@ -100,7 +102,7 @@ class _Batch:
         return False
 
     def designs(self):
-        return np.array(self.X).reshape(-1, len(DESIGN_VARIABLES))
+        return np.array(self.X).reshape(-1, len(self.problem.space))
 
 
 def _front_picks(batch, candidates, verified_F, ref, want, label="front", spread=True):
@@ -108,12 +110,12 @@ def _front_picks(batch, candidates, verified_F, ref, want, label="front", spread
 
     ``candidates``: (X, bounds, predictions, n_predicted) of the predicted
     front (its first ``n_predicted`` rows) and of the optimistic one
-    (:func:`pipeline.stages.optimize.optimistic_front`), with their lower
+    (:func:`pipeline.moo.nsga.optimistic_front`), with their lower
     confidence bounds and predictions. Candidates within
     :data:`FRONT_MIN_DISTANCE` of a design simulated or planned are left out.
     """
     X, F, P, n_pred = candidates
-    U = _unit(X, batch.ctx) if len(X) else np.empty((0, len(DESIGN_VARIABLES)))
+    U = _unit(X, batch.problem) if len(X) else np.empty((0, len(batch.problem.space)))
     new = np.flatnonzero(is_new(U, batch.taken(), FRONT_MIN_DISTANCE)) if len(X) else np.array([], int)
     min_gain = FRONT_MIN_GAIN * hypervolume(verified_F, ref)
     rows, gains = hypervolume_picks(F[new], verified_F, ref, want, min_gain, U[new], FRONT_MIN_DISTANCE)
@@ -122,7 +124,7 @@ def _front_picks(batch, candidates, verified_F, ref, want, label="front", spread
     rest = want - len(rows) if spread else 0
     Fp = P[:n_pred]
     for j in range(max(rest, 1), n_pred + 1 if rest > 0 else 0):  # widen the spread until enough points are new
-        trial = _Batch(batch.taken(), batch.ctx)
+        trial = _Batch(batch.taken(), batch.problem)
         spread = [i for i in spread_indices(Fp, j) if trial.add(X[i], "", tol=FRONT_MIN_DISTANCE)]
         if len(spread) >= rest or j == n_pred:
             for i in [spread[r] for r in spread_indices(Fp[spread], rest)] if spread else []:
@@ -130,7 +132,7 @@ def _front_picks(batch, candidates, verified_F, ref, want, label="front", spread
             break
 
 
-def plan_round(models, pareto, optimum, data, misses, m, section, ctx, round_no, ref, exclude=None):
+def plan_round(models, pareto, optimum, data, misses, m, section, problem, round_no, ref, exclude=None):
     """The round's designs (the proposal first) and their reasons.
 
     Parameters
@@ -147,29 +149,29 @@ def plan_round(models, pareto, optimum, data, misses, m, section, ctx, round_no,
         False when the proposal was simulated before (it is then not in X,
         and the round has no fresh prediction to judge).
     """
-    batch = _Batch(_unit(data[list(DESIGN_VARIABLES)].to_numpy(float), ctx), ctx)
-    proposal_is_new = batch.add([float(optimum["design"][v]) for v in DESIGN_VARIABLES], "proposal",
-                                np.array([optimum.get(f"{o}_pred") for o in OBJ], float))
+    batch = _Batch(_unit(_designs(data, problem), problem), problem)
+    proposal_is_new = batch.add([float(optimum["design"][v]) for v in problem.space.names], "proposal",
+                                np.array([optimum.get(f"{o}_pred") for o in objective_names(problem)], float))
     for miss in misses:
         for x in miss_candidates(miss["design"], min(section.miss_designs, m - len(batch.X)), batch.taken(),
-                                 section, ctx, round_no):
+                                 section, problem, round_no):
             batch.add(x, f"miss: near the refuted proposal (sample {miss['sample_id']})")
-    clf = regime_classifier(models)
-    X_front = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
+    clf = regime_classifier(models, objective_names(problem))
+    X_front = _designs(pareto, problem)
     if clf is not None:
         B = boundary_candidates(clf, X_front, min(section.boundary_designs, m - len(batch.X)), batch.taken(),
-                                section, ctx, round_no)
+                                section, problem, round_no)
         for x, p in zip(B, np.asarray(clf.predict_proba_regime(B), float).reshape(-1) if len(B) else []):
             batch.add(x, f"boundary: predicted stop probability {p:.2f}")
-    rows = verified_front(data, OBJ, DESIGN_VARIABLES)
+    rows = verified_front(data, objective_names(problem), problem.space.names)
     if m - len(batch.X) > 0:
-        cand = _candidates(models, pareto, data[list(DESIGN_VARIABLES)].to_numpy(float)[rows], section, ctx, exclude,
+        cand = _candidates(models, pareto, _designs(data, problem)[rows], section, problem, exclude,
                            (round_no, 2))
-        _front_picks(batch, cand, data[list(OBJ)].to_numpy(float)[rows], ref, m - len(batch.X))
+        _front_picks(batch, cand, data[list(objective_names(problem))].to_numpy(float)[rows], ref, m - len(batch.X))
     return batch.designs(), batch.reasons, batch.preds, proposal_is_new
 
 
-def _candidates(models, pareto, verified_X, section, ctx, exclude, seed):
+def _candidates(models, pareto, verified_X, section, problem, exclude, seed):
     """The front designs' candidates: (X, lower confidence bounds, predictions, rows of the predicted front).
 
     The predicted front, the front of NSGA-II on the bounds (``refine.optimism``
@@ -177,24 +179,25 @@ def _candidates(models, pareto, verified_X, section, ctx, exclude, seed):
     :data:`LOCAL_PERTURBATIONS` perturbations of each verified-front design
     (``verified_X``) that the metamodels predict feasible.
     """
-    X = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
+    X = _designs(pareto, problem)
     parts = [X]
     if section.optimism and len(X):
-        parts.append(optimistic_front(models, ctx.config.optimize, ctx, X, section.n_gen, exclude,
+        parts.append(optimistic_front(models, problem.config.optimize, problem, X, section.n_gen, exclude,
                                       section.optimism)[0])
     if len(verified_X):
-        _, local = _perturbations(verified_X, ctx, section, np.random.default_rng([section.seed, *seed]),
+        _, local = _perturbations(verified_X, problem, section, np.random.default_rng([section.seed, *seed]),
                                   LOCAL_PERTURBATIONS, LOCAL_STEP)
-        ok = np.all(SurrogateStudy(models, ctx, exclude=exclude).evaluate(local)["G"] <= 0.0, axis=1) \
+        ok = np.all(SurrogateStudy(models, problem, exclude=exclude).evaluate(local)["G"] <= 0.0, axis=1) \
             if len(local) else np.zeros(0, bool)
         parts.append(local[ok])
     Xa = np.vstack(parts)
-    mean = SurrogateStudy(models, ctx).evaluate(Xa)
-    bound = SurrogateStudy(models, ctx, optimism=section.optimism).evaluate(Xa) if section.optimism else mean
-    return Xa, np.column_stack([bound[o] for o in OBJ]), np.column_stack([mean[o] for o in OBJ]), len(X)
+    mean = SurrogateStudy(models, problem).evaluate(Xa)
+    bound = SurrogateStudy(models, problem, optimism=section.optimism).evaluate(Xa) if section.optimism else mean
+    names = objective_names(problem)
+    return Xa, np.column_stack([bound[o] for o in names]), np.column_stack([mean[o] for o in names]), len(X)
 
 
-def plan_final(models, pareto, data, round_no, section, ctx, ref, budget, front_rows):
+def plan_final(models, pareto, data, round_no, section, problem, ref, budget, front_rows):
     """The designs simulated after the rounds: ``verify.front_points`` points spread along the final front
     (``front_rows``, the verify stage's rule; reason ``front_check``) and up to ``refine.final_designs``
     (within ``budget``) front designs by the hypervolume gain of the final metamodels' bound, then, where
@@ -204,23 +207,23 @@ def plan_final(models, pareto, data, round_no, section, ctx, ref, budget, front_
     -------
     (ndarray (k, d), list of str)
     """
-    vsec = ctx.config.verify
-    batch = _Batch(_unit(data[list(DESIGN_VARIABLES)].to_numpy(float), ctx), ctx)
+    vsec = problem.config.verify
+    batch = _Batch(_unit(_designs(data, problem), problem), problem)
     if vsec.verify_front and len(pareto):
-        for x in pareto[list(DESIGN_VARIABLES)].to_numpy(float)[front_rows(pareto, vsec.front_points)]:
+        for x in _designs(pareto, problem)[front_rows(pareto, vsec.front_points)]:
             batch.add(x, "front_check")
     k = min(section.final_designs, max(budget, 0))
     if k > 0 and len(pareto):
-        rows = verified_front(data, OBJ, DESIGN_VARIABLES)
-        cand = _candidates(models, pareto, data[list(DESIGN_VARIABLES)].to_numpy(float)[rows], section, ctx, None,
+        rows = verified_front(data, objective_names(problem), problem.space.names)
+        cand = _candidates(models, pareto, _designs(data, problem)[rows], section, problem, None,
                            (round_no, 3))
         n0 = len(batch.X)
-        _front_picks(batch, cand, data[list(OBJ)].to_numpy(float)[rows], ref, k, label="final", spread=False)
-        clf = regime_classifier(models)
+        _front_picks(batch, cand, data[list(objective_names(problem))].to_numpy(float)[rows], ref, k, label="final", spread=False)
+        clf = regime_classifier(models, objective_names(problem))
         left = k - (len(batch.X) - n0)
         if clf is not None and left > 0:  # where the metamodels see no gain left: the regime boundary of the front
-            B = boundary_candidates(clf, data[list(DESIGN_VARIABLES)].to_numpy(float)[rows], left, batch.taken(),
-                                    section, ctx, round_no)
+            B = boundary_candidates(clf, _designs(data, problem)[rows], left, batch.taken(),
+                                    section, problem, round_no)
             for x, p in zip(B, np.asarray(clf.predict_proba_regime(B), float).reshape(-1) if len(B) else []):
                 batch.add(x, f"final: boundary of the verified front, predicted stop probability {p:.2f}")
     return batch.designs(), batch.reasons

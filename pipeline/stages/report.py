@@ -32,7 +32,7 @@ from . import report_model_figures as mf
 from . import report_tables as rt
 from .report_compare import comparison_display, comparison_table
 from .report_format import fmt, md_cell, pct, seconds, sig, table_view
-from .trajectories import as_runs
+from ..problems.isu.trajectories import as_runs
 
 FIGURE_CAPTIONS = {
     "fig07_gas_pressure.png": "Paper Fig. 7. Gas pressure of the baseline against wheel travel for the ideal gas "
@@ -76,7 +76,8 @@ SPACES = re.compile(r"\s+")
 
 def _verified(inputs):
     """The verified front's rows (f1, f2) among every design the run simulated (samples, infill, verify)."""
-    designs = ra.pipeline_designs(inputs["responses.parquet"], inputs["verification.csv"], inputs.get("infill.parquet"))
+    designs = ra.pipeline_designs(inputs["responses.parquet"], inputs["verification.csv"], ra._COLUMNS,
+                                  inputs.get("infill.parquet"))
     return designs.iloc[verified_front(designs, ra.OBJ, DESIGN_VARIABLES)]
 
 

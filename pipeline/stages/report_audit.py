@@ -16,7 +16,12 @@ from matplotlib.figure import Figure
 from .. import graph
 from ..model.parameters import DESIGN_VARIABLES
 from ..moo import verified_front
-from .audit import OBJ, compare_fronts, pipeline_cost, pipeline_designs
+from ..model.study import OBJECTIVES
+from ..moo.designs import compare_fronts, pipeline_cost, pipeline_designs
+
+OBJ = tuple(o.name for o in OBJECTIVES)
+#: The ISU's columns of a table of full-model designs (issue 15: the report takes them from the problem next).
+_COLUMNS = [*DESIGN_VARIABLES, "L2", *OBJ, "max_rms", "feasible"]
 from .report_format import sig, table_view
 from .report_tables import objective, role
 
@@ -50,11 +55,11 @@ def comparison(inputs, manifest):
         return None
     rec, direct = inputs["audit.json"], inputs["audit_front.csv"]
     responses, ver, infill = inputs["responses.parquet"], inputs["verification.csv"], inputs.get("infill.parquet")
-    designs = pipeline_designs(responses, ver, infill)
+    designs = pipeline_designs(responses, ver, _COLUMNS, infill)
     surrogate = designs.iloc[verified_front(designs, OBJ, DESIGN_VARIABLES)].reset_index(drop=True)
     cmp = compare_fronts(surrogate[list(OBJ)].to_numpy(float), direct[list(OBJ)].to_numpy(float),
                          [rec["reference_point"][o] for o in OBJ])
-    n_designs, n_runs = pipeline_cost(responses, ver, infill)
+    n_designs, n_runs = pipeline_cost(responses, ver, DESIGN_VARIABLES, infill)
     timings = manifest.get("timings", {})
     budget, batches = rec["budget"], rec.get("batches", {})
     # The wall time is the audit's last run: say so when that run loaded checkpointed batches.

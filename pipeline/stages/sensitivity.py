@@ -39,7 +39,6 @@ from contextlib import contextmanager
 import numpy as np
 import pandas as pd
 
-from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
 from . import StageError
 
 ZERO_INDEX_TOL = 1e-3  # total-index CI lower bounds up to this share of the variance count as zero
@@ -48,13 +47,14 @@ SOBOL_COLUMNS = ["response", "variable", "first_order", "first_low", "first_high
                  "total_high", "share_percent", "distinguishable"]
 
 
-def input_distributions(lower, upper):
-    """Frozen scipy distributions of the design variables (DESIGN_VARIABLES order)."""
+def input_distributions(space):
+    """Frozen scipy distributions of the design variables of ``space`` (its order): uniform, integers on
+    their levels."""
     from scipy import stats
 
     dists = []
-    for name, lo, hi in zip(DESIGN_VARIABLES, lower, upper):
-        if name in INTEGER_VARIABLES:
+    for integer, lo, hi in zip(space.integer, space.lower, space.upper):
+        if integer:
             dists.append(stats.randint(int(round(lo)), int(round(hi)) + 1))  # lo .. hi inclusive
         else:
             dists.append(stats.uniform(loc=float(lo), scale=float(hi - lo)))
@@ -91,18 +91,18 @@ def _bootstrap(res, section):
     return boot
 
 
-def sensitivity(models: dict, section, ctx) -> pd.DataFrame:
+def sensitivity(models: dict, section, problem) -> pd.DataFrame:
     """Sobol' indices of every response's metamodel over the design space.
 
     Parameters
     ----------
     models : dict
         Response name -> fitted metamodel with ``predict(X) -> (n,)``, X of
-        shape (n, 5) in natural units (DESIGN_VARIABLES order).
+        shape (n, d) in natural units (the design space's order).
     section : SensitivitySection
         n_base (a power of two), n_resamples, confidence, seed.
-    ctx : ModelContext
-        ``lower``, ``upper``: the design bounds.
+    problem : Problem
+        Its design space.
 
     Returns
     -------
@@ -114,13 +114,13 @@ def sensitivity(models: dict, section, ctx) -> pd.DataFrame:
     if not models:
         raise StageError("sensitivity: no metamodels given; run the fit stage first")
     responses = list(models)
-    d = len(DESIGN_VARIABLES)
+    d = len(problem.space)
 
     def func(x):  # x: (d, n) -> (s, n)
         X = np.asarray(x, dtype=float).T
         return np.vstack([np.asarray(models[r].predict(X), dtype=float).reshape(1, -1) for r in responses])
 
-    res = sobol_indices(func=func, n=section.n_base, dists=input_distributions(ctx.lower, ctx.upper),
+    res = sobol_indices(func=func, n=section.n_base, dists=input_distributions(problem.space),
                         rng=section.seed)
     boot = _bootstrap(res, section)
 
@@ -135,7 +135,7 @@ def sensitivity(models: dict, section, ctx) -> pd.DataFrame:
     for i, r in enumerate(responses):
         s = total[i].sum()
         share = 100.0 * total[i] / s if s > 0 else np.full(d, np.nan)
-        for j, v in enumerate(DESIGN_VARIABLES):
+        for j, v in enumerate(problem.space.names):
             rows.append(dict(response=r, variable=v, first_order=first[i, j], first_low=f_lo[i, j],
                              first_high=f_hi[i, j], total=total[i, j], total_low=t_lo[i, j],
                              total_high=t_hi[i, j], share_percent=share[j],
@@ -145,6 +145,6 @@ def sensitivity(models: dict, section, ctx) -> pd.DataFrame:
     return df
 
 
-def run(inputs, section, ctx):
+def run(inputs, section, problem):
     """Stage adapter (:mod:`pipeline.graph`): ``metamodels`` (the final, refined ones) -> ``sobol.csv``."""
-    return {"sobol.csv": sensitivity(inputs["metamodels"], section, ctx)}
+    return {"sobol.csv": sensitivity(inputs["metamodels"], section, problem)}

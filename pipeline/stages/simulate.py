@@ -1,283 +1,41 @@
-"""The simulate stage: the full model over every sample x condition, in parallel (joblib).
+"""The simulate stage: the problem's full model over every sample, in parallel (joblib), resumable.
 
-Samples are cut into fixed batches of ``batch_size`` designs (by sample id);
-each batch is one worker call of the compiled batch simulator and is stored as
-soon as it completes, so a rerun after an interrupt computes only the missing
-batches and ends with the same result as an uninterrupted run. With
-``backend: dask`` the batches run on a ``dask.distributed`` cluster through
-joblib's dask backend.
+The batches, workers and checkpoints are :func:`pipeline.evaluation.simulate`'s;
+this stage checks the sample table first and the share of failed designs after.
 """
 from __future__ import annotations
 
-import os
 
 import numpy as np
 import pandas as pd
 
-from ..model.parameters import DESIGN_VARIABLES
-from ..model.ride import RESULT_FIELDS
-from ..model.study import evaluate_designs
+from ..evaluation import simulate
 from . import StageError
 
-#: Columns of ``simulations.parquet``: one row per design x condition x distinct steady state (orbit).
-SIM_COLUMNS = ["sample_id", "condition_id", "temperature_C", "frequency_Hz", "amplitude_m", "orbit_id",
-               *RESULT_FIELDS, "orbit_periods", "basin_share", "from_rest", "settle_time", "rms_spread", "n_windows",
-               "status", "status_code", "reason", "message"]
-#: Per-condition columns of ``responses.parquet`` (prefix + the condition's label, e.g. ``rms_T20_f1``).
-CONDITION_PREFIXES = ("rms_", "side_", "stop_", "n_orbits_")
 
-
-def _orbit_rows(result, sample_ids):
-    """The ``simulations.parquet`` rows of the orbits (:data:`SIM_COLUMNS`), worst first per condition."""
-    o, conds = result.orbits, result.conditions
-    j = o.condition.astype(np.int64)
-    first = np.r_[True, (np.diff(o.design) != 0) | (np.diff(o.condition) != 0)] if len(o) else np.zeros(0, bool)
-    group_start = np.maximum.accumulate(np.where(first, np.arange(len(o)), 0))
-    return pd.DataFrame({
-        "sample_id": np.asarray(sample_ids, dtype=np.int64)[o.design],
-        "condition_id": j,
-        "temperature_C": np.array([c.temperature_C for c in conds], dtype=float)[j],
-        "frequency_Hz": np.array([c.frequency_Hz for c in conds], dtype=float)[j],
-        "amplitude_m": np.array([c.amplitude_m for c in conds], dtype=float)[j],
-        "orbit_id": (np.arange(len(o)) - group_start).astype(np.int64),  # rank by RMS, 0 = the worst
-        **{name: getattr(o, name).astype(float) for name in RESULT_FIELDS},
-        "orbit_periods": o.orbit_periods.astype(np.int64),
-        "basin_share": o.basin_share.astype(float),
-        "from_rest": o.from_rest.astype(bool),
-        "settle_time": o.settle_time.astype(float),
-        "rms_spread": o.rms_spread.astype(float),
-        "n_windows": o.n_windows.astype(np.int64),
-        "status": "ok", "status_code": np.zeros(len(o), dtype=np.int64), "reason": "", "message": "",
-    }, columns=SIM_COLUMNS)
-
-
-def _failed_rows(result, sample_ids):
-    """One ``simulations.parquet`` row per condition whose every start failed (orbit_id -1, no figures)."""
-    nc = len(result.conditions)
-    r = result.rides
-    k = np.flatnonzero(r.status != "ok")
-    i, j = k // nc, k % nc
-    return pd.DataFrame({
-        "sample_id": np.asarray(sample_ids, dtype=np.int64)[i], "condition_id": j.astype(np.int64),
-        "temperature_C": np.array([c.temperature_C for c in result.conditions], dtype=float)[j],
-        "frequency_Hz": np.array([c.frequency_Hz for c in result.conditions], dtype=float)[j],
-        "amplitude_m": np.array([c.amplitude_m for c in result.conditions], dtype=float)[j],
-        "orbit_id": np.full(len(k), -1, dtype=np.int64),
-        **{name: np.full(len(k), np.nan) for name in RESULT_FIELDS},
-        "orbit_periods": np.zeros(len(k), dtype=np.int64), "basin_share": np.full(len(k), np.nan),
-        "from_rest": np.zeros(len(k), dtype=bool), "settle_time": np.full(len(k), np.nan),
-        "rms_spread": np.full(len(k), np.nan), "n_windows": np.zeros(len(k), dtype=np.int64),
-        "status": r.status[k].astype(str), "status_code": r.status_code[k].astype(np.int64),
-        "reason": r.reason[k].astype(str), "message": r.message[k].astype(str),
-    }, columns=SIM_COLUMNS)
-
-
-def worst_stop(result):
-    """Whether each design x condition's worst orbit rides a travel stop: bool array (n, n_cond)."""
-    n, nc = len(result.designs), len(result.conditions)
-    o = result.orbits
-    out = np.zeros(n * nc, dtype=bool)
-    key = o.design * nc + o.condition
-    _, first = np.unique(key, return_index=True)  # the worst orbit is its condition's first entry
-    out[key[first]] = o.stop_penetration[first] > 0
-    return out.reshape(n, nc)
-
-
-def study_frames(result, ctx, sample_ids):
-    """Per-orbit and per-design tables of a :class:`StudyResult`.
-
-    Returns
-    -------
-    sims : DataFrame
-        One row per design x condition x distinct steady state (:data:`SIM_COLUMNS`): ``orbit_id`` its rank
-        by RMS in the condition (0 the worst), the orbit's figures, ``orbit_periods`` (0: the non-periodic
-        entry), ``basin_share`` (share of the condition's starts reaching it), ``from_rest`` (the start from
-        rest reached it), ``settle_time``, ``rms_spread`` [m/s^2] and ``n_windows`` (the population deviation
-        of the RMS over the windows the entry was read from and their number: the non-periodic entry's
-        starts; 0.0 and 1 for a periodic orbit, and 0.0 for a non-periodic entry of one window, whose
-        spread is not measured). A condition whose every start failed is one row with
-        ``status`` "failed", ``orbit_id`` -1, its ``status_code`` (int64), ``reason`` (its name) and
-        ``message``, and no figures (``rms_spread`` NaN, ``n_windows`` 0). Sorted by sample_id,
-        condition_id, orbit_id.
-    responses : DataFrame
-        One row per design: design, L2, status, reason (the first failed condition's, "" when ok), message,
-        f1, f2, max_rms (of the study's reading), per condition (labels as ``rms_T20_f1``) the RMS
-        ``rms_*`` (the worst orbit's; from rest with ``orbit: from_rest``), the peak side force ``side_*`` [N]
-        (over every orbit), ``stop_*`` (the worst orbit rides a travel stop) and ``n_orbits_*``; feasible,
-        stop_contact (some orbit rides a stop in some condition), worst_differs (in some condition the worst
-        orbit's RMS differs from the start from rest's), n_failed (failed conditions), n_failed_starts,
-        f1_nonperiodic (some condition's RMS in f1, in the study's reading, is a non-periodic entry's, only
-        defined to a few per cent) and f1_rms_spread_max (the largest rms_spread of those entries [m/s^2],
-        0.0 when every one is a periodic orbit).
-    """
-    n, nc = len(result.designs), len(result.conditions)
-    r = result.rides
-    sims = pd.concat([_orbit_rows(result, sample_ids), _failed_rows(result, sample_ids)], ignore_index=True)
-    sims = sims.sort_values(["sample_id", "condition_id", "orbit_id"], kind="stable").reset_index(drop=True)
-    resp = pd.DataFrame(result.designs, columns=list(DESIGN_VARIABLES))
-    resp["n"] = resp["n"].round().astype(np.int64)
-    resp.insert(0, "sample_id", np.asarray(sample_ids, dtype=np.int64))
-    resp["L2"] = result.L2
-    resp["status"] = result.status.astype(str)
-    resp["reason"] = result.reason.astype(str)
-    resp["message"] = result.message.astype(str)
-    resp["f1"] = result.f1
-    resp["f2"] = result.f2
-    resp["max_rms"] = result.max_rms
-    per_condition = {"rms_": result.rms, "side_": r.max_side_force.reshape(n, nc), "stop_": worst_stop(result),
-                     "n_orbits_": result.n_orbits.astype(np.int64)}
-    labels = [label.removeprefix("rms_") for label in ctx.condition_labels()]
-    for prefix in CONDITION_PREFIXES:
-        for j, label in enumerate(labels):
-            resp[prefix + label] = per_condition[prefix][:, j]
-    resp["feasible"] = result.feasible.astype(bool)
-    # The regime a metamodel may need: the design rides a travel stop in some condition.
-    resp["stop_contact"] = (np.nan_to_num(r.stop_penetration.reshape(n, nc)) > 0).any(axis=1)
-    resp["worst_differs"] = result.worst_differs.astype(bool)
-    resp["n_failed"] = (r.status.reshape(n, nc) != "ok").sum(axis=1).astype(np.int64)
-    resp["n_failed_starts"] = result.n_failed_starts.sum(axis=1).astype(np.int64)
-    resp["f1_nonperiodic"], resp["f1_rms_spread_max"] = result.f1_nonperiodic()
-    return sims, resp
-
-
-def simulate_batch(designs, sample_ids, ctx):
-    """One worker call: the study's conditions for a batch of designs."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(1):
-        result = evaluate_designs(designs, ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
-    return study_frames(result, ctx, sample_ids)
-
-
-def baseline_objectives(ctx):
-    """The baseline design's (Table A1) full-model objectives, shape (n_obj,), for the hypervolume's reference
-    point (:func:`pipeline.moo.reference_from`); a failed baseline is an error that names the remedy."""
-    from ..model.parameters import BASELINE_DESIGN
-    from ..model.study import OBJECTIVES
-
-    base = simulate_batch(np.array([[float(BASELINE_DESIGN[k]) for k in DESIGN_VARIABLES]]), [0], ctx)[1].iloc[0]
-    F = base[[o.name for o in OBJECTIVES]].to_numpy(float)
-    if not np.all(np.isfinite(F)):
-        raise StageError(f"the baseline design failed on the full model ({base['message']}), so the "
-                         "audit.reference_factor rule has no point: set audit.reference_point: [f1, f2]")
-    return F
-
-
-def make_batches(samples, batch_size):
-    """Fixed batches of consecutive sample ids: list of (batch_id, sample frame)."""
-    ids = samples["sample_id"].to_numpy()
-    order = np.argsort(ids, kind="stable")
-    s = samples.iloc[order]
-    return [(b, s.iloc[i:i + batch_size]) for b, i in enumerate(range(0, len(s), batch_size))]
-
-
-def simulate(samples, section, ctx, store, log=None):
-    """Run the full model on every sample.
-
-    Parameters
-    ----------
-    samples : DataFrame
-        From the sample stage.
-    section : SimulateSection
-        ``n_jobs``, ``batch_size``, ``backend``, ``scheduler_address``,
-        ``max_failed_share``, ``progress``.
-    ctx : ModelContext
-    store : object
-        Checkpoint store with ``done() -> set[int]``, ``save(batch_id, sims,
-        responses)``, ``load(batch_ids) -> (sims, responses, damaged ids)``
-        and ``set_aside(batch_id)``.
-    log : callable, optional
-        Gets one line per checkpoint set aside (default: stderr).
-
-    Returns
-    -------
-    (simulations, responses) : DataFrames
-
-    A checkpoint that cannot be read, or whose designs are not its batch's
-    designs in ``samples`` (the table changed since it was computed), is set
-    aside and its batch computed again, once.
-    """
-    batches = make_batches(samples, section.batch_size)
-    for attempt in range(2):
-        _run_missing(batches, store.done(), section, ctx, store)
-        sims, resp, damaged = store.load([b for b, _ in batches])
-        stale = [b for b in _stale_batches(batches, resp) if b not in damaged]
-        for b in stale:
-            store.set_aside(b)
-        if not damaged and not stale:
-            break
-        if attempt:
-            raise StageError(f"simulate: checkpoints {sorted(damaged + stale)} are unreadable or do not match their "
-                             "designs twice in a row; check the disk holding the run folder")
-        what = [f"{len(ids)} {kind} {sorted(ids)}" for ids, kind in ((damaged, "unreadable"), (stale, "made from other "
-                "designs than the sample table's")) if ids]
-        (log or _stderr)(f"simulate: checkpoints set aside (renamed *.damaged), computed again: {'; '.join(what)}")
-    sims = sims.sort_values(["sample_id", "condition_id", "orbit_id"], kind="stable").reset_index(drop=True)
-    resp = resp.sort_values("sample_id", kind="stable").reset_index(drop=True)
-    return sims, resp
-
-
-def _run_missing(batches, done, section, ctx, store):
-    """Simulate the batches not in ``done`` over the section's workers, saving each as it finishes."""
-    from joblib import delayed
-
-    todo = [(b, s) for b, s in batches if b not in done]
-    if not todo:
-        return
-    tasks = (delayed(simulate_batch)(s[list(DESIGN_VARIABLES)].to_numpy(float), s["sample_id"].to_numpy(), ctx)
-             for b, s in todo)
-    bar = _progress(section.progress, len(batches), len(batches) - len(todo))
-    runner = _dask_runner(section) if section.backend == "dask" else _loky_runner(section)
-    with runner as parallel:
-        for b, (sims, resp) in zip([b for b, _ in todo], parallel(tasks)):
-            store.save(b, sims, resp)
-            bar.update(1)
-    bar.close()
-
-
-def _stale_batches(batches, resp):
-    """Ids of the batches whose checkpointed designs differ from the batch's designs in the sample table."""
-    if not len(resp):
-        return []
-    have = resp.set_index("sample_id")[list(DESIGN_VARIABLES)]
-    have = have[~have.index.duplicated()]
-    stale = []
-    for b, s in batches:
-        want = s.set_index("sample_id")[list(DESIGN_VARIABLES)].astype(float)
-        got = have.reindex(want.index).astype(float)
-        if not np.array_equal(got.to_numpy(), want.to_numpy()):  # NaN-free: the input is checked finite
-            stale.append(b)
-    return stale
-
-
-def _stderr(line):
-    import sys
-
-    print(line, file=sys.stderr, flush=True)
-
-
-def check_samples(samples, lower, upper, name="samples.parquet"):
+def check_samples(samples, space, name="samples.parquet"):
     """Raise StageError naming the first row of ``samples`` that is not a design of the design space.
 
-    A design must be finite and inside the bounds (``design_space``; ``n`` an integer), and sample ids
-    distinct integers. The model itself never sees such a row: a non-finite or out-of-bounds design is
-    a damaged or hand-edited table, not a design to report as failed.
+    A design must be finite and inside the bounds (integer variables integral), and sample ids distinct
+    integers. The model itself never sees such a row: a non-finite or out-of-bounds design is a damaged
+    or hand-edited table, not a design to report as failed.
     """
     remedy = "rerun `isu sample --config CONFIG` to draw the samples again"
-    missing = [c for c in ("sample_id", *DESIGN_VARIABLES) if c not in samples.columns]
+    missing = [c for c in ("sample_id", *space.names) if c not in samples.columns]
     if missing:
         raise StageError(f"simulate: {name} lacks columns {missing}: {remedy}")
     ids = samples["sample_id"].to_numpy()
     if not np.issubdtype(ids.dtype, np.integer) or len(np.unique(ids)) != len(ids):
         raise StageError(f"simulate: {name} column sample_id must hold distinct integers: {remedy}")
-    for j, key in enumerate(DESIGN_VARIABLES):
+    for j, key in enumerate(space.names):
         x = pd.to_numeric(samples[key], errors="coerce").to_numpy(dtype=float)
-        bad = ~(np.isfinite(x) & (x >= lower[j]) & (x <= upper[j]))
-        if key == "n":
+        lo, hi, integer = space.lower[j], space.upper[j], bool(space.integer[j])
+        bad = ~(np.isfinite(x) & (x >= lo) & (x <= hi))
+        if integer:
             bad |= np.isfinite(x) & (x != np.round(x))
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
-            allowed = f"design_space.{key} = [{lower[j]:g}, {upper[j]:g}]" + (", an integer" if key == "n" else "")
+            allowed = f"design_space.{key} = [{lo:g}, {hi:g}]" + (", an integer" if integer else "")
             why = "is not finite" if not np.isfinite(x[row]) else f"is not in {allowed}"
             raise StageError(f"simulate: {name} row {row} (sample_id {ids[row]}): {key}={samples[key].iloc[row]} "
                              f"{why} ({int(bad.sum())} such row(s) in all): {remedy}")
@@ -299,66 +57,7 @@ def check_failures(responses, section):
                          "; ".join(f"{row['count']} x {reason} (e.g. {row['example']})" for reason, row in top.iterrows()))
 
 
-class _loky_runner:
-    def __init__(self, section):
-        self.section = section
-
-    def __enter__(self):
-        from joblib import Parallel
-
-        from ..workers import watch_owner
-
-        # each worker ends with this process, also on kill -9 (pipeline.workers)
-        return Parallel(n_jobs=self.section.n_jobs, backend="loky", return_as="generator", initializer=watch_owner,
-                        initargs=(os.getpid(),))
-
-    def __exit__(self, *exc):
-        return False
-
-
-class _dask_runner:
-    def __init__(self, section):
-        self.section = section
-
-    def __enter__(self):
-        try:
-            from dask.distributed import Client
-        except ImportError:
-            raise StageError("simulate.backend 'dask' needs dask.distributed: pip install '.[cluster]'") from None
-        from joblib import Parallel, parallel_config
-
-        try:
-            self.client = Client(self.section.scheduler_address, timeout=30)
-        except OSError as e:
-            raise StageError(f"simulate.scheduler_address={self.section.scheduler_address!r}: cannot connect ({e})") from None
-        self.cfg = parallel_config(backend="dask")
-        self.cfg.__enter__()
-        return Parallel(return_as="generator")
-
-    def __exit__(self, *exc):
-        self.cfg.__exit__(*exc)
-        self.client.close()
-        return False
-
-
-class _NoBar:
-    def update(self, k):
-        pass
-
-    def close(self):
-        pass
-
-
-def _progress(enabled, total, initial):
-    if not enabled:
-        return _NoBar()
-    from tqdm import tqdm
-
-    # disable=None: a bar on a terminal only, not in logs or CI output
-    return tqdm(total=total, initial=initial, desc="simulate (batches)", unit="batch", leave=False, disable=None)
-
-
-def run(inputs, section, ctx, store):
+def run(inputs, section, problem, store):
     """Stage adapter (:mod:`pipeline.graph`): ``samples.parquet`` -> ``simulations.parquet``, ``responses.parquet``.
 
     Raises StageError when more than ``section.max_failed_share`` of the
@@ -366,7 +65,7 @@ def run(inputs, section, ctx, store):
     stay in ``store``).
     """
     samples = inputs["samples.parquet"]
-    check_samples(samples, ctx.lower, ctx.upper)
-    sims, resp = simulate(samples, section, ctx, store)
+    check_samples(samples, problem.space)
+    sims, resp = simulate(samples, section, problem, store)
     check_failures(resp, section)
     return {"simulations.parquet": sims, "responses.parquet": resp}

@@ -2,166 +2,139 @@
 
 The recommendation (role ``optimum``: the selection rule on the verified
 front, made by the refine stage) and the metamodels' last proposal (role
-``proposal``) are simulated with the full model under every study
-condition, next to the paper's baseline design (Table A1), the
-paper's own optimum (Table 1, for comparison) and, with ``verify_front``,
-``front_points`` Pareto points spread evenly along the front in normalised f1
-(:func:`~pipeline.stages.optimize.front_rows`, the rule of the refine
-stage's front check; ``all`` or 0: every point), all in one vectorised
-:func:`evaluate_designs` batch
-(identical designs are simulated once). Each design runs the whole grid of
-starts (MODEL.md section 6.1), so both readings of the objectives come from
-one simulation: the worst steady state, and the orbit the start from rest
-reaches (the paper's reading); the table's f1, f2, max_rms and feasible are
-the study's reading (``study.orbit``). Improvements follow the paper's
-convention, ``(baseline - value) / baseline * 100``: positive is better.
+``proposal``) are simulated with the full model, next to the problem's
+reference designs (the ISU's: the paper's baseline, Table A1, and the paper's
+own optimum, Table 1, for comparison) and, with ``verify_front``,
+``front_points`` Pareto points spread evenly along the front
+(:func:`~pipeline.moo.fronts.front_rows`, the rule of the refine stage's front
+check; ``all`` or 0: every point), all in one batch of
+:meth:`~pipeline.problem.Problem.evaluate` with ``verify=True`` (identical
+designs are simulated once). The ISU runs each design on the whole grid of
+starts (MODEL.md section 6.1) there, so both readings of the objectives come
+from one simulation: the worst steady state, and the orbit the start from rest
+reaches (the paper's reading), its ``verify_columns``; the table's f1, f2,
+max_rms and feasible are the study's reading (``study.orbit``). Improvements
+follow the paper's convention, ``(baseline - value) / baseline * 100``:
+positive is better.
 """
 from __future__ import annotations
-
-from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 
-from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, PAPER_OPTIMUM_DESIGN
-from ..model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, evaluate_designs
+from ..evaluation import simulate_batch
+from ..moo.fronts import front_rows
+from ..problem import objective_names, response_names
 from . import StageError
-from .optimize import front_rows
-from .simulate import study_frames
-
-#: Roles of the verified designs, in the order of the table.
-ROLES = ("optimum", "proposal", "baseline", "paper_optimum", "pareto")
-#: Roles whose per-condition rows go to the conditions table.
-CONDITION_ROLES = ("optimum", "baseline", "paper_optimum")
-#: Predicted responses, the objectives first (``f1_pred``, ``f2_pred``, ``max_rms_pred``).
-PRED_COLUMNS = [f"{r.name}_pred" for r in RESPONSES]
-OBJECTIVE_PRED_COLUMNS = [f"{o.name}_pred" for o in OBJECTIVES]
-#: The objectives in both readings (MODEL.md section 7), from the same simulation: ``f1_from_rest`` ...
-READING_COLUMNS = [f"{o.name}_{r}" for r in reversed(ORBIT_CHOICES) for o in OBJECTIVES]
 
 
-def _design_rows(pareto, optimum, verify_front, front_points="all"):
+def roles(problem):
+    """Roles of the verified designs, in the order of the table."""
+    return ("optimum", "proposal", *problem.references, "pareto")
+
+
+def condition_roles(problem):
+    """Roles whose per-condition rows go to the conditions table."""
+    return ("optimum", *problem.references)
+
+
+def _design_rows(pareto, optimum, verify_front, front_points, problem):
     """One row per design to verify: role, design, predictions (NaN where none)."""
+    names = problem.space.names
+    pred_cols = [f"{r}_pred" for r in response_names(problem)]
+    obj_cols = [f"{o}_pred" for o in objective_names(problem)]
     rows = []
     try:
         d = optimum["design"]
-        rows.append({"role": "optimum", **{k: float(d[k]) for k in DESIGN_VARIABLES},
-                     **{c: optimum.get(c) for c in PRED_COLUMNS}})
+        rows.append({"role": "optimum", **{k: float(d[k]) for k in names}, **{c: optimum.get(c) for c in pred_cols}})
     except (KeyError, TypeError):
-        raise StageError("optimum.json has no complete 'design' (L1, L3, Dz, Dd, n): rerun `make optimize`") from None
+        raise StageError(f"optimum.json has no complete 'design' ({', '.join(names)}): rerun `make optimize`") from None
     proposal = optimum.get("proposal") or {}
     if proposal.get("design"):  # the metamodels' last proposal, beside the recommendation made on verified designs
-        rows.append({"role": "proposal", **{k: float(proposal["design"][k]) for k in DESIGN_VARIABLES},
-                     **{c: proposal.get(c) for c in PRED_COLUMNS}})
-    for role, design in (("baseline", BASELINE_DESIGN), ("paper_optimum", PAPER_OPTIMUM_DESIGN)):
-        rows.append({"role": role, **{k: float(design[k]) for k in DESIGN_VARIABLES}})
+        rows.append({"role": "proposal", **{k: float(proposal["design"][k]) for k in names},
+                     **{c: proposal.get(c) for c in pred_cols}})
+    for role, design in problem.references.items():
+        rows.append({"role": role, **{k: float(design[k]) for k in names}})
     if verify_front and len(pareto):
-        missing = [c for c in (*DESIGN_VARIABLES, *OBJECTIVE_PRED_COLUMNS) if c not in pareto.columns]
+        missing = [c for c in (*names, *obj_cols) if c not in pareto.columns]
         if missing:
             raise StageError(f"pareto.csv lacks columns {missing}: rerun `make optimize`")
-        cols = [*DESIGN_VARIABLES, *OBJECTIVE_PRED_COLUMNS] + [c for c in PRED_COLUMNS
-                                                              if c not in OBJECTIVE_PRED_COLUMNS and c in pareto]
-        for rec in pareto[cols].iloc[front_rows(pareto, front_points)].to_dict("records"):
+        cols = [*names, *obj_cols] + [c for c in pred_cols if c not in obj_cols and c in pareto]
+        for rec in pareto[cols].iloc[front_rows(pareto, front_points, objective_names(problem))].to_dict("records"):
             rows.append({"role": "pareto", **rec})
     df = pd.DataFrame(rows)
-    for c in PRED_COLUMNS:
+    for c in pred_cols:
         df[c] = pd.to_numeric(df[c] if c in df else np.nan, errors="coerce").astype(float)
-    df["n"] = df["n"].round().astype(np.int64)
+    for k in problem.space.integer_names:
+        df[k] = df[k].round().astype(np.int64)
     return df
 
 
-def _readings(result, resp, ctx):
-    """``resp`` with both readings' objectives (:data:`READING_COLUMNS`) and, when the study reads from rest,
-    its f1, f2, max_rms, feasible, f1_nonperiodic, f1_rms_spread_max and per-condition RMS, side force and
-    stop flag in that reading."""
-    rest = result.from_rest_reading()
-    resp = resp.copy()
-    for o in OBJECTIVES:
-        resp[f"{o.name}_from_rest"], resp[f"{o.name}_worst"] = rest[o.name], getattr(result, o.name)
-    if ctx.study.orbit == "from_rest":
-        for name in ("f1", "f2", "max_rms", "feasible"):
-            resp[name] = rest[name]
-        resp["f1_nonperiodic"], resp["f1_rms_spread_max"] = result.f1_nonperiodic("from_rest")
-        for j, label in enumerate(ctx.condition_labels()):
-            suffix = label.removeprefix("rms_")
-            resp[label], resp["side_" + suffix], resp["stop_" + suffix] = (rest[k][:, j] for k in ("rms", "side", "stop"))
-        failed = ~rest["ok"].all(axis=1) & (resp["status"] == "ok").to_numpy()
-        resp.loc[failed, "status"] = "failed"
-        resp.loc[failed, "message"] = "the start from rest failed in some condition (see the conditions table)"
-    return resp
+def _distinct(X):
+    """(the distinct designs in the order they first appear, the row of each design among them)."""
+    uniq, first, inverse = np.unique(X, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return uniq[order], rank[np.asarray(inverse).reshape(-1)]
 
 
-def verify(pareto, optimum, section, ctx):
-    """Full-model verification of the optimum, the baseline, the paper's optimum and the front.
+def verify(pareto, optimum, section, problem):
+    """Full-model verification of the recommendation, the proposal, the reference designs and the front.
 
     Parameters
     ----------
     pareto : DataFrame
-        From the optimize stage (L1, L3, Dz, Dd, n, f1_pred, f2_pred, ...).
+        From the refine stage (the design variables, ``<objective>_pred``, ...).
     optimum : dict
-        From the optimize stage (``design``, ``f1_pred``, ``f2_pred``, ...).
+        From the refine stage (``design``, ``<response>_pred``, ``proposal``, ...).
     section : VerifySection
         ``verify_front``: also simulate Pareto points; ``front_points``: how
         many, spread along the front ("all" or 0: every point).
-    ctx : ModelContext
+    problem : Problem
 
     Returns
     -------
     table : DataFrame
-        One row per design: ``design_id``, ``role`` (optimum: the
-        recommendation; proposal; baseline; paper_optimum; pareto), L1, L3, Dz, Dd [m], n, L2 [m], f1_pred,
-        f2_pred, max_rms_pred (NaN for the baseline and the paper's optimum),
-        f1 [m/s^2], f2 [N], max_rms [m/s^2] (full model, in the study's reading:
-        ``study.orbit``), f1_from_rest, f2_from_rest (the orbit the start from
-        rest reaches), f1_worst, f2_worst (every steady state found), both from
-        the same simulation of the whole grid of starts, worst_differs (in some
-        condition the worst orbit's RMS differs from rest's), rel_error_f1,
-        rel_error_f2, rel_error_max_rms ((pred - actual) / actual),
-        the per-condition RMS (``rms_T20_f1`` ...), feasible (every condition
-        ran, every RMS <= limit, L2 within its limits), n_failed, status,
-        message, improvement_f1_percent, improvement_f2_percent (vs the
-        baseline, positive = better).
+        One row per design: ``design_id``, ``role`` (:func:`roles`: optimum, the
+        recommendation; proposal; the reference designs; pareto), the design
+        variables, the derived quantities, ``<response>_pred`` (NaN for the
+        reference designs), every response on the full model (in the study's
+        reading), the problem's ``verify_columns`` (the ISU's: both readings'
+        objectives, ``f1_from_rest`` ..., and ``worst_differs``),
+        ``rel_error_<response>`` ((pred - actual) / actual), feasible, status,
+        message, ``improvement_<objective>_percent`` (vs the baseline, positive
+        = better), then the responses table's other columns (per condition).
     conditions : DataFrame
-        The rows per condition and orbit (:data:`pipeline.stages.simulate.SIM_COLUMNS`:
-        ``orbit_id`` 0 the worst, ``basin_share``, ``from_rest``; ``sample_id``
-        renamed ``design_id``) of the optimum, the baseline and the paper's
-        optimum, plus ``role``.
+        The problem's per-condition rows (the ISU's ``simulations.parquet``
+        columns; ``sample_id`` renamed ``design_id``) of the optimum and the
+        reference designs, plus ``role``.
     """
-    rows = _design_rows(pareto, optimum, section.verify_front, section.front_points)
-    X = rows[list(DESIGN_VARIABLES)].to_numpy(float)
-    uniq, first, inverse = np.unique(X, axis=0, return_index=True, return_inverse=True)
-    # Simulate each distinct design once, in the order it first appears.
-    order = np.argsort(first, kind="stable")
-    Xu = uniq[order]
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    which = rank[np.asarray(inverse).reshape(-1)]
+    rows = _design_rows(pareto, optimum, section.verify_front, section.front_points, problem)
+    names = list(problem.space.names)
+    Xu, which = _distinct(problem.space.array(rows))
+    sims, resp = simulate_batch(Xu, np.arange(len(Xu)), problem, verify=True)
 
-    # Every steady state, so that both readings come from one simulation (the start from rest is one start).
-    result = evaluate_designs(Xu, replace(ctx.study, orbit="worst"), ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
-    sims, resp = study_frames(result, ctx, np.arange(len(Xu)))
-    resp = _readings(result, resp, ctx)
-
-    out = resp.iloc[which].reset_index(drop=True).drop(columns=["sample_id", *DESIGN_VARIABLES])
-    table = pd.concat([rows[["role", *DESIGN_VARIABLES]].reset_index(drop=True),
-                       out[["L2"]],
-                       rows[PRED_COLUMNS].reset_index(drop=True),
-                       out.drop(columns=["L2"])], axis=1)
+    out = resp.iloc[which].reset_index(drop=True).drop(columns=["sample_id", *names])
+    derived = list(problem.derived_names)
+    pred_cols = [f"{r}_pred" for r in response_names(problem)]
+    table = pd.concat([rows[["role", *names]].reset_index(drop=True), out[derived],
+                       rows[pred_cols].reset_index(drop=True), out.drop(columns=derived)], axis=1)
     table.insert(0, "design_id", np.arange(len(table), dtype=np.int64))
+    responses, objectives = response_names(problem), objective_names(problem)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for r in (r.name for r in RESPONSES):
+        for r in responses:
             table[f"rel_error_{r}"] = (table[f"{r}_pred"] - table[r]) / table[r]
         base = table.loc[table["role"] == "baseline"].iloc[0]
-        for r in (o.name for o in OBJECTIVES):
+        for r in objectives:
             table[f"improvement_{r}_percent"] = (base[r] - table[r]) / base[r] * 100.0
-    names = [r.name for r in RESPONSES]
-    lead = ["design_id", "role", *DESIGN_VARIABLES, "L2", *PRED_COLUMNS, *names, *READING_COLUMNS, "worst_differs",
-            *(f"rel_error_{r}" for r in names), "feasible", "status", "message",
-            *(f"improvement_{o.name}_percent" for o in OBJECTIVES)]
+    lead = ["design_id", "role", *names, *derived, *pred_cols, *responses, *getattr(problem, "verify_columns", ()),
+            *(f"rel_error_{r}" for r in responses), "feasible", "status", "message",
+            *(f"improvement_{o}_percent" for o in objectives)]
     table = table[lead + [c for c in table.columns if c not in lead]]
 
     parts = []
-    for i in np.flatnonzero(table["role"].isin(CONDITION_ROLES).to_numpy()):
+    for i in np.flatnonzero(table["role"].isin(condition_roles(problem)).to_numpy()):
         c = sims.loc[sims["sample_id"] == which[i]].copy()
         c["sample_id"] = int(table.at[i, "design_id"])
         c.insert(1, "role", table.at[i, "role"])
@@ -170,8 +143,8 @@ def verify(pareto, optimum, section, ctx):
     return table, conditions
 
 
-def run(inputs, section, ctx):
+def run(inputs, section, problem):
     """Stage adapter (:mod:`pipeline.graph`): ``pareto.csv``, ``optimum.json`` -> ``verification.csv``,
     ``verification_conditions.csv``."""
-    table, conditions = verify(inputs["pareto.csv"], inputs["optimum.json"], section, ctx)
+    table, conditions = verify(inputs["pareto.csv"], inputs["optimum.json"], section, problem)
     return {"verification.csv": table, "verification_conditions.csv": conditions}

@@ -117,31 +117,27 @@ REGIME_READINGS = ("likeliest", "expected")
 
 @dataclass(frozen=True)
 class Composition:
-    """How a response is made of per-condition values: the study's own formula.
+    """How a response is made of per-condition values: the problem's own formula
+    (:meth:`pipeline.problem.Problem.composition`).
 
     Attributes
     ----------
     response : str
-        A name of :data:`pipeline.model.study.RESPONSES` (f1, f2, max_rms).
-    quantity : {"rms", "side"}
-        Which per-condition values it is made of: the RMS body acceleration
-        (f1, max_rms) or the peak side force (f2).
-    settings : StudySettings
-        lambda and the deviation of f1.
+        The response's name.
+    quantity : str
+        Which per-condition values it is made of (the column prefix without
+        its underscore: ``rms``, ``side`` for the ISU).
+    function : callable
+        Per-condition values (n, k) -> the response (n,).
     """
 
     response: str
     quantity: str
-    settings: object
+    function: object
 
     def __call__(self, values):
         """The response of per-condition values (n, k) -> (n,)."""
-        from ..model.study import RESPONSES
-
-        compute = {r.name: r.compute for r in RESPONSES}[self.response]
-        values = np.asarray(values, dtype=float)
-        rms, side = (values, None) if self.quantity == "rms" else (None, values)
-        return np.asarray(compute(rms, side, self.settings), dtype=float)
+        return np.asarray(self.function(np.asarray(values, dtype=float)), dtype=float)
 
     def jacobian(self, values):
         """d response / d value of each condition (n, k), central differences."""
