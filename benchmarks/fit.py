@@ -52,11 +52,12 @@ def main():
 
     import pandas as pd
 
-    from pipeline.config import ModelContext, load_config
-    from pipeline.stages.fit import fit_metamodels, refit
+    from pipeline.config import load_config
+    from pipeline.problems import problem_of
+    from pipeline.surrogates.fitting import fit_metamodels, refit
 
     cfg = load_config(args.config, overrides=args.set)
-    ctx = ModelContext(cfg)
+    ctx = problem_of(cfg)
     path = Path(args.responses) if args.responses else Path(cfg.run.data_dir) / cfg.run.name / "responses.parquet"
     if not path.is_file():
         raise SystemExit(f"no responses table at {path}: run `make simulate` or give --responses")

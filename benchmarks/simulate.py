@@ -123,15 +123,16 @@ def main():
 
     from joblib import Parallel, delayed
 
-    from pipeline.config import ModelContext, load_config
+    from pipeline.config import load_config
     from pipeline.model import RideSettings
+    from pipeline.problems import problem_of
     from pipeline.stages.sample import sample
 
     cfg = load_config(args.config, overrides=[f"sample.n_samples={args.designs}"])
-    ctx = ModelContext(cfg)
+    ctx = problem_of(cfg)
     if args.ride == "defaults":
         ctx.ride = RideSettings()
-    X = sample(cfg.sample, ctx.lower, ctx.upper, ctx.params)[["L1", "L3", "Dz", "Dd", "n"]].to_numpy(float)
+    X = sample(cfg.sample, ctx)[["L1", "L3", "Dz", "Dd", "n"]].to_numpy(float)
     nc, bs = len(ctx.study.conditions), cfg.simulate.batch_size
     n_starts = len(ctx.ride.start_travel) * len(ctx.ride.start_velocity)
 

@@ -63,13 +63,14 @@ def main():
 
     from joblib import Parallel, delayed
 
-    from pipeline.config import ModelContext, load_config
+    from pipeline.config import load_config
     from pipeline.model.terrain import TerrainSettings, TerrainStudySettings
+    from pipeline.problems import problem_of
     from pipeline.stages.sample import sample
 
     cfg = load_config(args.config, overrides=[f"sample.n_samples={args.designs}"])
-    ctx = ModelContext(cfg)
-    X = sample(cfg.sample, ctx.lower, ctx.upper, ctx.params)[["L1", "L3", "Dz", "Dd", "n"]].to_numpy(float)
+    ctx = problem_of(cfg)
+    X = sample(cfg.sample, ctx)[["L1", "L3", "Dz", "Dd", "n"]].to_numpy(float)
     settings = TerrainStudySettings()
     quick = TerrainStudySettings(speeds=(5.0,), temperatures_C=(20.0,), seeds=(1,))
     Parallel(n_jobs=args.jobs)(delayed(run_batch)(X[i:i + 1], quick, ctx.params, ctx.eos) for i in range(args.jobs))

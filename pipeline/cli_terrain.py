@@ -32,7 +32,7 @@ def wants_terrain(args, cfg):
 
 
 def _section(cfg):
-    from .config import TerrainSection
+    from .problems.isu.config import TerrainSection
 
     return cfg.terrain if cfg.terrain is not None else TerrainSection()
 

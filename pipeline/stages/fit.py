@@ -2,7 +2,9 @@
 :mod:`pipeline.surrogates.fitting` states the protocol)."""
 from __future__ import annotations
 
-from ..surrogates.fitting import Metamodels, fit_metamodels
+from ..surrogates.fitting import Metamodels, fit_metamodels, fitted_responses
+
+__all__ = ["fitted_responses", "run"]
 
 
 def run(inputs, section, problem):

@@ -178,12 +178,13 @@ def condition_data(data: pd.DataFrame, response: str, problem):
     if not np.all(np.isfinite(values)):
         return None, f"non-finite per-condition {quantity} values of usable designs"
     prefix, column = _regime_names(problem)
+    word = getattr(problem, "regime_word", "regime")  # what the labels are called in notes (the ISU's: stop)
     stops = [f"{prefix}{s}" for s in suffixes]
     if prefix and all(c in data.columns for c in stops):
-        regimes, note = data[stops].to_numpy(bool), "per-condition regime labels"
+        regimes, note = data[stops].to_numpy(bool), f"per-condition {word} labels"
     elif column and column in data.columns:
         regimes, note = np.repeat(data[[column]].to_numpy(bool), len(columns), axis=1), \
-            f"{column} for every condition (no per-condition regime labels)"
+            f"{column} for every condition (no per-condition {word} labels)"
     else:
         regimes, note = None, "no regime labels"
     return ConditionData(values, regimes, tuple(suffixes)), note

@@ -15,7 +15,9 @@ import pytest
 from pipeline.config import load_config
 from pipeline.runner import run_stage
 from pipeline.moo import hypervolume
-from pipeline.stages.audit import FRONT_COLUMNS, compare_fronts
+from pipeline.moo.designs import compare_fronts
+from pipeline.problems import problem_of
+from pipeline.stages.audit import front_columns
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SMOKE = os.path.join(ROOT, "configs", "smoke.yaml")
@@ -69,7 +71,7 @@ def test_audit_writes_its_front_and_record(audited, smoke_run):
     cfg, path = audited
     front = pd.read_csv(path / "audit_front.csv")
     rec = json.loads((path / "audit.json").read_text())
-    assert list(front.columns) == FRONT_COLUMNS and len(front) == rec["n_front"] >= 1
+    assert list(front.columns) == front_columns(problem_of(cfg)) and len(front) == rec["n_front"] >= 1
     assert front["feasible"].all() and (front["max_rms"] <= cfg.study.rms_limit_m_s2).all()
     assert front["L2"].between(cfg.study.L2_min_m, cfg.study.L2_max_m).all()
     F = front[["f1", "f2"]].to_numpy()

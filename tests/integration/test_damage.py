@@ -13,9 +13,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pipeline.problems import problem_of
 from pipeline.artifacts import FILE_MODE, RunFolder
 from pipeline.cli import main
-from pipeline.config import ModelContext, load_config
+from pipeline.config import load_config
 from pipeline.runner import up_to_date
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -126,14 +127,14 @@ def test_sample_table_with_an_impossible_design_is_refused_with_the_row(run, sim
 def test_checkpoints_are_keyed_on_their_designs(run, simulated):
     """A sample table that changed under the same config reuses only the batches whose designs it still holds."""
     from pipeline.checkpoints import BatchStore
-    from pipeline.stages.simulate import simulate
+    from pipeline.evaluation import simulate
 
     cfg = load_config(SMOKE, [run.args[3]])
     samples = pd.read_parquet(run.path / "samples.parquet")
     samples.loc[samples["sample_id"] == 7, "Dz"] = 0.004  # batch 1 (ids 5-9)
     store = BatchStore(RunFolder(cfg), cfg.lineage_hash("simulate"), cfg.simulate.batch_size)
     lines = []
-    _, resp = simulate(samples, cfg.simulate.model_copy(update={"n_jobs": 1}), ModelContext(cfg), store,
+    _, resp = simulate(samples, cfg.simulate.model_copy(update={"n_jobs": 1}), problem_of(cfg), store,
                        log=lines.append)
     assert lines and "1 made from other designs than the sample table's [1]" in lines[0]
     old = pd.read_parquet(simulated / "responses.parquet")

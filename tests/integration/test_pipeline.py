@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.config import STAGES, ModelContext, load_config
+from pipeline.problems import problem_of
+from pipeline.config import STAGES, load_config
 from pipeline.graph import GRAPH
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.model.study import evaluate_designs
@@ -69,7 +70,7 @@ def test_validation_is_on_designs_the_model_did_not_see(smoke_run):
 
 def test_the_optimum_satisfies_the_constraints_on_the_full_model(smoke_run):
     cfg, folder = smoke_run
-    ctx = ModelContext(cfg)
+    ctx = problem_of(cfg)
     opt = json.loads((folder.path / "optimum.json").read_text())
     assert opt["proposal"]["feasible_found"] is True and opt["feasible"] is True  # recommended: feasible, verified
     d = opt["design"]

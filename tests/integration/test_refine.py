@@ -14,8 +14,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pipeline.problems import problem_of
 from pipeline.artifacts import RunFolder
-from pipeline.config import ModelContext, load_config, parse_config
+from pipeline.config import load_config, parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.runner import run_stage
 from pipeline.stages.refine_plan import boundary_candidates
@@ -193,7 +194,7 @@ class _Stop:
 
 def test_boundary_designs_lie_in_the_uncertain_band_near_the_front():
     cfg = parse_config({})
-    ctx = ModelContext(cfg)
+    ctx = problem_of(cfg)
     front = np.array([[0.49, 0.30, 0.004, 0.008, 3], [0.52, 0.30, 0.004, 0.008, 3], [0.40, 0.30, 0.004, 0.008, 2]])
     B = boundary_candidates(_Stop(), front, 3, np.empty((0, 5)), cfg.refine, ctx, round_no=1)
     assert len(B) == 3

@@ -10,10 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.config import ModelContext, load_config, parse_config
+from pipeline.problems import problem_of
+from pipeline.config import load_config, parse_config
 from pipeline.model.study import evaluate_designs
 from pipeline.runner import run_stage
-from pipeline.stages.simulate import SIM_COLUMNS, study_frames
+from pipeline.problems.isu.frames import SIM_COLUMNS, study_frames
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SMOKE = os.path.join(ROOT, "configs", "smoke.yaml")
@@ -102,7 +103,7 @@ def test_a_chaotic_condition_is_flagged_in_the_frames():
     from pipeline.model import PAPER_OPTIMUM_DESIGN
 
     for orbit, flagged in (("worst", True), ("from_rest", False)):
-        ctx = ModelContext(parse_config({"study": {"temperatures_C": [20], "frequencies_Hz": [2], "orbit": orbit}}))
+        ctx = problem_of(parse_config({"study": {"temperatures_C": [20], "frequencies_Hz": [2], "orbit": orbit}}))
         result = evaluate_designs([PAPER_OPTIMUM_DESIGN], ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
         sims, resp = study_frames(result, ctx, [3])
         (d,) = resp.to_dict("records")
@@ -119,7 +120,7 @@ TOO_SHORT = {"L1": 0.15, "L3": 0.23, "Dz": 0.003, "Dd": 0.005, "n": 3}
 
 
 def test_failed_starts_and_failed_conditions_in_the_frames():
-    ctx = ModelContext(parse_config({"study": {"temperatures_C": [20], "frequencies_Hz": [2], "amplitude_m": 0.2}}))
+    ctx = problem_of(parse_config({"study": {"temperatures_C": [20], "frequencies_Hz": [2], "amplitude_m": 0.2}}))
     result = evaluate_designs([BREAKS, TOO_SHORT], ctx.study, ctx.params, eos=ctx.eos, ride_settings=ctx.ride)
     sims, resp = study_frames(result, ctx, [7, 8])
     breaks, short = sims[sims["sample_id"] == 7], sims[sims["sample_id"] == 8]

@@ -120,11 +120,24 @@ def test_sample_lineage_includes_the_parameters_its_crank_length_uses():
     assert a.lineage_hash("sample") == parse_config({"model": {"eos": "reference"}}).lineage_hash("sample")
 
 
-def test_objective_names_come_from_the_study():
-    from pipeline.model.study import OBJECTIVES, RESPONSES
+def test_objective_names_come_from_the_problem():
+    from pipeline.problems import problem_of
+    from pipeline.stages.fit import fitted_responses
 
-    assert parse_config({}).fit.responses == [r.name for r in RESPONSES] == ["f1", "f2", "max_rms"]
+    cfg = parse_config({})
+    assert cfg.problem == "isu-sine"
+    assert fitted_responses(cfg.fit, problem_of(cfg)) == ("f1", "f2", "max_rms")
     assert parse_config({"optimize": {"selection": "f2_bound", "bound": 1.0}}).optimize.selection == "f2_bound"
     with pytest.raises(ConfigError, match="optimize.weights"):
         parse_config({"optimize": {"weights": [1.0]}})
-    assert len(OBJECTIVES) == 2
+    with pytest.raises(ConfigError, match="fit.responses: 'rms'.*allowed: f1, f2, max_rms"):
+        parse_config({"fit": {"responses": ["f1", "rms"]}})
+    with pytest.raises(ConfigError, match="optimize.selection='f3_bound': allowed knee, weighted, f1_bound, f2_bound"):
+        parse_config({"optimize": {"selection": "f3_bound", "bound": 1.0}})
+    with pytest.raises(ConfigError, match="audit.reference_point=.*one value per objective"):
+        parse_config({"audit": {"reference_point": [1.0, 2.0, 3.0]}})
+
+
+def test_unknown_problem_names_the_allowed_ones():
+    with pytest.raises(ConfigError, match="problem='isu-cosine': allowed isu-sine"):
+        parse_config({"problem": "isu-cosine"})

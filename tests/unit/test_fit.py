@@ -14,13 +14,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.config import ConfigError, FitSection, ModelContext, parse_config
+from pipeline.problems.isu import StudyFormula
+from pipeline.problems import problem_of
+from pipeline.config import ConfigError, FitSection, parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.stages import StageError
-from pipeline.stages.fit import fit_metamodels, refit, split_designs, usable_designs
+from pipeline.surrogates.fitting import fit_metamodels, refit, split_designs, usable_designs
 from pipeline.surrogates import ConditionData, Composition, make_surrogate
 
-CTX = ModelContext(parse_config({"study": {"temperatures_C": [20.0], "frequencies_Hz": [1.0, 2.0]}}))
+CTX = problem_of(parse_config({"study": {"temperatures_C": [20.0], "frequencies_Hz": [1.0, 2.0]}}))
 LO, HI = CTX.lower, CTX.upper
 LAMBDA = CTX.study.robustness_weight
 
@@ -86,7 +88,7 @@ def study():
 
 def composed(response="f1", seed=0, reading=None):
     quantity = "side" if response == "f2" else "rms"
-    return make_surrogate("gp_composed", LO, HI, seed=seed, composition=Composition(response, quantity, CTX.study),
+    return make_surrogate("gp_composed", LO, HI, seed=seed, composition=Composition(response, quantity, StudyFormula(response, quantity, CTX.study)),
                           regime_reading=reading)
 
 
@@ -140,7 +142,7 @@ def test_the_composite_is_the_expected_response_over_the_regimes():
 
 def test_regimes_of_the_conditions_are_drawn_together():
     """Two conditions that stop with p1 <= p2: the stop at 1 comes with the stop at 2 (one latent draw)."""
-    comp = Composition("f1", "rms", CTX.study)
+    comp = Composition("f1", "rms", StudyFormula("f1", "rms", CTX.study))
     m = composed("f1")
     calm, stop = np.array([[1.0, 2.0]]), np.array([[9.0, 7.0]])
     P = np.array([[0.3, 0.6]])

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.problems import problem_of
 from pipeline import artifacts, cli, config, graph
 from pipeline.graph import GRAPH
 
@@ -73,7 +74,7 @@ def test_upstream_and_lineage_follow_the_inputs():
 
 
 def _config_key_exists(key):
-    model = config.Config
+    model = config.config_model("isu-sine")
     for part in key.split("."):
         field = model.model_fields.get(part)
         if field is None:
@@ -82,12 +83,22 @@ def _config_key_exists(key):
     return True
 
 
+def _isu(keys, kind):
+    """The graph's placeholders (``@space``, ``@code`` ...) as the paper's problem expands them."""
+    from pipeline.problems import problem_class
+
+    cls = problem_class("isu-sine")
+    own = cls.CODE if kind == "code" else None
+    return [k for key in keys for k in ((own if kind == "code" else cls.LINEAGE[key]) if key.startswith("@")
+                                        else (key,))]
+
+
 @pytest.mark.parametrize("node", GRAPH, ids=lambda n: n.name)
 def test_node_names_real_config_keys_code_and_function(node):
-    for key in node.params:
+    for key in _isu(node.params, "params"):
         assert _config_key_exists(key), f"{node.name}: params names {key!r}, not a config key"
     assert _config_key_exists(node.section_name)
-    for pattern in node.code:
+    for pattern in _isu(node.code, "code"):
         assert any(p.is_file() for p in PKG.glob(pattern)), f"{node.name}: code glob {pattern!r} matches no file"
     module, func = node.func.split(":")
     assert callable(getattr(importlib.import_module(module), func))
@@ -116,10 +127,10 @@ def _package_imports(path):
 @pytest.mark.parametrize("node", GRAPH, ids=lambda n: n.name)
 def test_code_digest_covers_what_the_stage_module_imports(node):
     """The drift of issue 7 (sample calls model/study.py, its digest left it out) cannot come back."""
-    covered = {p for pattern in graph.code_globs(node.name) for p in PKG.glob(pattern)}
+    covered = {p for pattern in _isu(graph.code_globs(node.name), "code") for p in PKG.glob(pattern)}
     module = PKG.joinpath(*node.func.split(":")[0].split(".")[1:]).with_suffix(".py")
     assert module in covered
-    ignored = {PKG / "stages" / "__init__.py"}  # StageError only
+    ignored = {PKG / "stages" / "__init__.py", PKG / "errors.py"}  # StageError only
     missing = sorted(str(p.relative_to(PKG)) for p in _package_imports(module) - covered - ignored)
     assert not missing, f"{node.name} imports {missing}, which its code digest does not cover"
 
@@ -181,7 +192,7 @@ def test_a_stage_must_return_exactly_its_declared_outputs(tmp_path):
     cfg = config.parse_config({"run": {"name": "t", "data_dir": str(tmp_path)}, "sample": {"n_samples": 4}})
     node = replace(graph.node("sample"), outputs=("samples.parquet", "extra.csv"))
     with pytest.raises(StageError, match=r"stage sample returned \['samples.parquet'\].*missing \['extra.csv'\]"):
-        call_stage(node, cfg, RunFolder(cfg), config.ModelContext(cfg))
+        call_stage(node, cfg, RunFolder(cfg), problem_of(cfg))
 
 
 def test_run_all_waits_for_the_writers_of_a_stages_inputs_and_runs_the_tail_side_by_side():

@@ -20,14 +20,17 @@ import pandas as pd
 import pytest
 from scipy.optimize import brentq
 
-from pipeline.config import ModelContext, parse_config
+from pipeline.problems import problem_of
+from pipeline.config import parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES, sun2025
 from pipeline.model.study import crank_length_of
 from pipeline.stages import StageError
-from pipeline.stages.optimize import Scalarization, make_repair, optimize
+from pipeline.moo import Scalarization
+from pipeline.moo.nsga import make_repair
+from pipeline.moo.optimum import optimize
 
 CFG = parse_config({"optimize": {"pop_size": 60, "n_gen": 100, "seed": 11}})
-CTX = ModelContext(CFG)
+CTX = problem_of(CFG)
 LO, HI = CTX.lower, CTX.upper
 P = sun2025()
 N_COL = DESIGN_VARIABLES.index("n")
@@ -130,7 +133,7 @@ def test_repair_rounds_only_n_and_keeps_it_in_bounds():
     rng = np.random.default_rng(0)
     X = LO + rng.random((200, 5)) * (HI - LO)
     X[:3, N_COL] = [1.2, 5.6, 3.5]  # outside the bounds and a tie
-    Xr = make_repair(LO, HI)._do(None, X.copy())
+    Xr = make_repair(CTX.space)._do(None, X.copy())
     cont = [j for j in range(5) if j != N_COL]
     np.testing.assert_array_equal(Xr[:, cont], X[:, cont])
     assert np.all(Xr[:, N_COL] == np.round(Xr[:, N_COL]))
@@ -304,11 +307,11 @@ def test_a_polish_that_ends_infeasible_is_rejected():
 
 def test_a_continuation_from_the_last_front_stays_on_the_known_pareto_set(default_run):
     """refine's reoptimisation: NSGA-II from the front (padded with random designs), a quarter of the generations."""
-    from pipeline.stages.optimize import initial_population
+    from pipeline.moo.nsga import initial_population
 
     m, pareto, _ = default_run
     front = pareto[list(DESIGN_VARIABLES)].to_numpy(float)
-    X0 = initial_population(front[:7], 20, CTX.lower, CTX.upper, seed=3)
+    X0 = initial_population(front[:7], 20, CTX.space, seed=3)
     assert X0.shape == (20, 5)
     np.testing.assert_array_equal(X0[:7], front[:7])
     assert np.all((X0 >= CTX.lower) & (X0 <= CTX.upper)) and np.all(X0[:, N_COL] == np.round(X0[:, N_COL]))

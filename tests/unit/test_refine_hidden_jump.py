@@ -15,10 +15,11 @@ import pandas as pd
 import pytest
 from scipy.stats import qmc
 
-from pipeline.config import ModelContext, parse_config
+from pipeline.problems import problem_of
+from pipeline.config import parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.model.study import crank_length_of
-from pipeline.stages.fit import Metamodels, fit_metamodels
+from pipeline.surrogates.fitting import Metamodels, fit_metamodels
 from pipeline.stages.optimize import optimize
 from pipeline.stages.refine import refine
 
@@ -62,7 +63,7 @@ def _responses(X, ids, ctx):
 @pytest.fixture(scope="module")
 def refined():
     cfg = parse_config(CONFIG)
-    ctx = ModelContext(cfg)
+    ctx = problem_of(cfg)
     U = qmc.LatinHypercube(d=5, rng=7).random(120)
     U[:, 4] = (np.clip(np.floor(U[:, 4] * 4), 0, 3)) / 3.0  # n on its four levels
     U = U[np.sqrt(((U - M) ** 2).sum(axis=1)) > R + 0.05]  # the sample never sees the jump

@@ -13,12 +13,13 @@ n uniform over its integer levels):
 import numpy as np
 import pytest
 
-from pipeline.config import ModelContext, SensitivitySection, parse_config
+from pipeline.problems import problem_of
+from pipeline.config import SensitivitySection, parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.stages import StageError
 from pipeline.stages.sensitivity import SOBOL_COLUMNS, sensitivity
 
-CTX = ModelContext(parse_config({}))
+CTX = problem_of(parse_config({}))
 LO, HI = CTX.lower, CTX.upper
 N_LEVELS = int(HI[4] - LO[4] + 1)
 MEAN = np.r_[(LO[:4] + HI[:4]) / 2, (LO[4] + HI[4]) / 2]

@@ -15,14 +15,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.config import FitSection, ModelContext, parse_config
+from pipeline.problems import problem_of
+from pipeline.config import FitSection, parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES
 from pipeline.stages import StageError
-from pipeline.stages.fit import fit_metamodels
+from pipeline.surrogates.fitting import fit_metamodels
 from pipeline.surrogates import COMPOSED, METAMODELS, make_surrogate, smt
 from pipeline.surrogates.classifier import RegimeClassifier
 
-CTX = ModelContext(parse_config({}))
+CTX = problem_of(parse_config({}))
 LO, HI = CTX.lower, CTX.upper
 
 

@@ -8,13 +8,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.config import ModelContext, parse_config
+from pipeline.problems import problem_of
+from pipeline.config import parse_config
 from pipeline.model.characteristics import static_curves
 from pipeline.model.parameters import BASELINE_DESIGN
 from pipeline.model.ride import steady_trajectory
 from pipeline.stages import StageError
-from pipeline.stages.trajectories import BASIN_COLUMNS, BASIN_TRAVEL, BASIN_VELOCITY, HISTORY_COLUMNS, as_runs, \
-    basins_frame, run
+from pipeline.problems.isu.trajectories import BASIN_COLUMNS, BASIN_TRAVEL, BASIN_VELOCITY, HISTORY_COLUMNS, as_runs, \
+    basins_frame
+from pipeline.stages.trajectories import run
 
 FAILING_AMPLITUDE = 2.0  # [m]: at 3 Hz the baseline's arm passes the vertical, the damped stops notwithstanding
 
@@ -26,7 +28,7 @@ FIRST_OPTIMUM = {"L1": 0.594, "L3": 0.360, "Dz": 0.00323, "Dd": 0.00866, "n": 4}
 
 def _stage(optimum=BASELINE_DESIGN, **section):
     cfg = parse_config({"run": {"name": "t"}, "trajectories": {"temperatures_C": [20.0], **section}})
-    ctx = ModelContext(cfg)
+    ctx = problem_of(cfg)
     return run({"optimum.json": {"design": optimum}}, cfg.trajectories, ctx), ctx
 
 
@@ -92,7 +94,7 @@ def test_the_basins_artifact_covers_the_grid(paper_sinusoid):
 
 
 def test_basins_of_a_design_with_two_orbits_on_a_tiny_grid():
-    ctx = ModelContext(parse_config({"run": {"name": "t"}}))
+    ctx = problem_of(parse_config({"run": {"name": "t"}}))
     travel, velocity = (-1.0, 0.0, 0.5), (0.0, 0.5)
     b = basins_frame(FIRST_OPTIMUM, 20.0, 1.0, 0.05, ctx, travel=travel, velocity=velocity)
     assert len(b) == 6 and (b["status_code"] == 0).all()
@@ -120,4 +122,4 @@ def test_basins_of_a_design_with_two_orbits_on_a_tiny_grid():
 def test_the_basins_need_the_optimum():
     cfg = parse_config({"run": {"name": "t"}})
     with pytest.raises(StageError, match="optimum.json .* rerun `make optimize`"):
-        run({"optimum.json": {"f1_pred": 1.0}}, cfg.trajectories, ModelContext(cfg))
+        run({"optimum.json": {"f1_pred": 1.0}}, cfg.trajectories, problem_of(cfg))

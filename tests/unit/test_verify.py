@@ -16,7 +16,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.config import ModelContext, parse_config
+from pipeline.problems import problem_of
+from pipeline.config import parse_config
 from pipeline.model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, PAPER_OPTIMUM_DESIGN
 from pipeline.model.ride_scipy import simulate_scipy
 from pipeline.stages.verify import verify
@@ -26,7 +27,7 @@ from pipeline.stages.verify import verify
 RMS_LIMIT = 2.5
 STUDY = {"temperatures_C": [20], "frequencies_Hz": [2, 3], "rms_limit_m_s2": RMS_LIMIT}
 CFG = parse_config({"study": {**STUDY, "orbit": "from_rest"}})
-CTX = ModelContext(CFG)
+CTX = problem_of(CFG)
 OPT = {"L1": 0.50, "L3": 0.30, "Dz": 0.005, "Dd": 0.010, "n": 2}
 SOFT = {"L1": 0.45, "L3": 0.25, "Dz": 0.004, "Dd": 0.006, "n": 4}
 MATCHED = {"L1": 0.45, "L3": 0.25, "Dz": 0.003, "Dd": 0.005, "n": 3}  # the baseline damper on a longer arm
@@ -226,7 +227,7 @@ WORST_CFG = parse_config({"study": STUDY, "verify": {"verify_front": False}})
 
 @pytest.fixture(scope="module")
 def worst(reference):
-    return verify(_pareto(reference), OPTIMUM, WORST_CFG.verify, ModelContext(WORST_CFG))
+    return verify(_pareto(reference), OPTIMUM, WORST_CFG.verify, problem_of(WORST_CFG))
 
 
 def test_worst_reading_reads_every_orbit(worst):

@@ -70,6 +70,7 @@ class IsuSine:
     #: The regime labels of the responses table: per condition (``stop_<label>``) and per design.
     regime_prefix = "stop_"
     regime_column = "stop_contact"
+    regime_word = "stop"
     #: The verify stage's columns beyond the responses: both readings' objectives (MODEL.md 7).
     verify_columns = (*READING_COLUMNS, "worst_differs")
 
