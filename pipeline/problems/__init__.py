@@ -15,7 +15,7 @@ import importlib
 #: Problem name -> "module:Class".
 PROBLEMS = {
     "isu-sine": "pipeline.problems.isu:IsuSine",
-    "knapsack-zdt": "pipeline.problems.analytic:MixedZDT",
+    "constr-mi": "pipeline.problems.analytic:MixedConstr",
 }
 DEFAULT_PROBLEM = "isu-sine"
 
