@@ -64,6 +64,14 @@ def distance(x3):
     return 1.0 + (np.asarray(x3, dtype=float) - 0.5) ** 2
 
 
+def front_f2(f1):
+    """The closed form's lowest feasible f2 at ``f1 = x1`` (the front where it is non-dominated): ``(1 + k) / f1``,
+    ``k = max(0, ceil(6 - 9 f1))`` the smallest integer x2 that c1 allows; inf where c2 then fails (f1 < 4/9)."""
+    t = np.asarray(f1, dtype=float)
+    k = np.maximum(0.0, np.ceil(6.0 - 9.0 * t))
+    return np.where((1.0 + k) / (9.0 * t) <= 1.0, (1.0 + k) / t, np.inf)
+
+
 def known_front(n: int = 300):
     """Points along the closed-form Pareto front and their designs.
 
@@ -136,6 +144,14 @@ class MixedConstr:
         self.derived_names = ("c1",)
         self.references = {"baseline": {"x1": 1.0, "x2": 5, "x3": 0.0}}
         self.reference_labels = {"baseline": "the baseline (1, 5, 0)"}
+
+    def known_front(self, n=300):
+        """The closed-form Pareto front (:func:`known_front`); the generic report draws it."""
+        return known_front(n)
+
+    def known_hypervolume(self, ref):
+        """The closed-form front's exact hypervolume (:func:`known_hypervolume`); the generic report rates by it."""
+        return known_hypervolume(ref)
 
     def derived(self, X):
         X = np.atleast_2d(np.asarray(X, dtype=float))
