@@ -260,6 +260,9 @@ def run(inputs, section, ctx, manifest):
     dict
         ``{"report": {file name: bytes (PNG) | str (Markdown, HTML) | DataFrame (CSV)}}``.
     """
+    if ctx.name != "isu-sine":  # a problem without the paper's parts: the report of what every run has
+        from .report_generic import run as generic_run
+        return generic_run(inputs, section, ctx, manifest)
     runs = as_runs(inputs["trajectories.parquet"], inputs["static_curves.parquet"], inputs["trajectories.json"])
     images = {name: figure_png(fig, section.figure_dpi) for name, fig in draw_figures(inputs, runs, ctx).items()}
     comparison = comparison_table(inputs, runs, ctx)
