@@ -18,6 +18,8 @@ PROBLEMS = {
     "constr-mi": "pipeline.problems.analytic:MixedConstr",
 }
 DEFAULT_PROBLEM = "isu-sine"
+#: Model commands the problems add to the ``isu`` command line: "module:function(subparsers)".
+COMMANDS = ("pipeline.problems.isu.cli:add_commands",)
 
 
 def problem_class(name: str):
@@ -27,6 +29,15 @@ def problem_class(name: str):
     except KeyError:
         raise ValueError(f"unknown problem {name!r}; allowed: {', '.join(PROBLEMS)}") from None
     return getattr(importlib.import_module(module), cls)
+
+
+def problem_commands():
+    """The functions that add the problems' model commands to the ``isu`` parser."""
+    out = []
+    for entry in COMMANDS:
+        module, func = entry.split(":")
+        out.append(getattr(importlib.import_module(module), func))
+    return out
 
 
 def problem_of(cfg):

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import json
 
-from .cli_values import UsageError, parse_list
-from .cli_values import _fmt as _num
-from .model.parameters import temperature_problem
-from .jsonable import jsonable
+from ...cli_values import UsageError, parse_list
+from ...cli_values import _fmt as _num
+from ...jsonable import jsonable
+from ...model.parameters import temperature_problem
 
 #: Figures of each condition in ``isu evaluate --road ... --json``.
 CONDITION_KEYS = ("rms_acceleration", "weighted_rms_acceleration", "weighted_rms_stderr", "vdv", "peak_acceleration",
@@ -32,14 +32,14 @@ def wants_terrain(args, cfg):
 
 
 def _section(cfg):
-    from .problems.isu.config import TerrainSection
+    from .config import TerrainSection
 
     return cfg.terrain if cfg.terrain is not None else TerrainSection()
 
 
 def _road(args):
     """``--road`` as a class letter, or None."""
-    from .model.terrain.road import CLASSES, check_class
+    from ...model.terrain.road import CLASSES, check_class
 
     if args.road is None:
         return None
@@ -83,7 +83,7 @@ def _numerics(args, sec):
 
 def cmd_evaluate_terrain(args, design, cfg, params, eos):
     """``isu evaluate`` on roads: per condition the pooled figures, each road's, and (full study) f1, f2."""
-    from .model.terrain import evaluate_terrain
+    from ...model.terrain import evaluate_terrain
 
     settings, numerics = _settings(args, cfg)
     full_study = cfg.terrain is not None and all(getattr(args, k) is None for k in ("road", "speed", "seeds",
@@ -130,7 +130,7 @@ def _print(doc, settings, full_study):
 
 def cmd_ride_limit(args, design, cfg, params, eos):
     """``isu ride-limit``: the highest speed at which a_w stays at or below the limit (MODEL.md section 9)."""
-    from .model.terrain import ride_limit
+    from ...model.terrain import ride_limit
 
     sec = _section(cfg)
     changes = {"limit_class": _road(args), "seeds": _seeds(args)}
