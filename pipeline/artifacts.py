@@ -12,20 +12,20 @@ a JSON-able dict, ``metamodels`` (and any ``metamodels_<suffix>``, e.g.
 ``metamodels_initial``) a folder of joblib files with ``selection.json``, any
 other name without extension a folder of files (the report).
 
-Two writers. The manifest's read-modify-write holds an exclusive
-``fcntl.flock`` on ``.locks/manifest.lock``, so two stages running at once
-(``make -j2`` runs sensitivity and optimize together) never lose each other's
-entries. A stage holds ``.locks/<stage>.lock`` while it runs: a second
+Two writers. The manifest's read-modify-write holds an exclusive lock
+(:class:`filelock.FileLock`) on ``.locks/manifest.lock``, so two stages
+running at once (two ``isu`` commands on one run folder) never lose each
+other's entries. A stage holds ``.locks/<stage>.lock`` while it runs: a second
 process running the same stage on the same run folder (a second ``isu run``
 in another terminal) waits for the first, saying once which PID it waits
 for, and then finds the stage up to date instead of computing it again.
 Different stages of one run do not wait for each other. The locks are
-``flock`` locks on open files: the kernel drops them when their process
+filelock's native locks (``flock`` on Unix, on open files; the soft,
+marker-file fallback is off): the kernel drops them when their process
 ends, also on ``kill -9``, so a lock never outlives its holder.
 """
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import platform
@@ -37,6 +37,7 @@ from pathlib import Path
 
 import pandas as pd
 import yaml
+from filelock import FileLock, Timeout
 
 from . import graph
 from . import manifest as _manifest
@@ -115,7 +116,7 @@ class RunFolder:
         return _manifest.read(self.manifest_path)
 
     def _update_manifest(self, fn):
-        with _flock(self.path / LOCK_DIR / "manifest.lock"):
+        with _file_lock(self.path / LOCK_DIR / "manifest.lock"):
             remove_temporary(self.path, _manifest.MANIFEST_FILE)  # left by a writer killed mid-write
             m = self.manifest()
             fn(m)
@@ -127,7 +128,7 @@ class RunFolder:
     @contextmanager
     def stage_lock(self, stage: str, log=print):
         """Hold the run folder's lock of ``stage``; wait (saying once for which PID) while another process has it."""
-        with _flock(self.path / LOCK_DIR / f"{stage}.lock", on_wait=lambda pid: log(
+        with _file_lock(self.path / LOCK_DIR / f"{stage}.lock", on_wait=lambda pid: log(
                 f"[{self.config.run.name}] {stage}: waiting for process {pid}, which is running {stage} "
                 f"in {self.path}")):
             yield
@@ -153,7 +154,7 @@ class RunFolder:
         self._update_manifest(fn)
 
     def write_config(self):
-        with _flock(self.path / LOCK_DIR / "manifest.lock"):
+        with _file_lock(self.path / LOCK_DIR / "manifest.lock"):
             remove_temporary(self.path, "config.yaml")
             with atomic_path(self.path / "config.yaml") as tmp:
                 tmp.write_text(yaml.safe_dump(self.config.model_dump(mode="json"), sort_keys=False))
@@ -341,28 +342,41 @@ class RunFolder:
 
 
 @contextmanager
-def _flock(path: Path, on_wait=None):
-    """Hold an exclusive ``flock`` on ``path`` (created if missing) for the block.
+def _file_lock(path: Path, on_wait=None):
+    """Hold an exclusive lock on ``path`` (created if missing) for the block.
 
     When another process holds it, ``on_wait(pid)`` is called once with the
-    PID it wrote into the file, then this blocks until the lock is free. The
-    kernel releases the lock when the holder's file is closed or the holder
-    dies.
+    PID that process wrote into the file, then this waits until the lock is
+    free. The lock is filelock's native one with the file kept in place
+    (``preserve_lock_file``: no soft fallback, so the kernel releases the
+    lock when the holder's file is closed or the holder dies).
     """
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    lock = FileLock(path, preserve_lock_file=True, on_acquired=_write_pid)
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            if on_wait is not None:
-                on_wait(os.pread(fd, 32, 0).decode(errors="replace").strip() or "(unknown PID)")
-            fcntl.flock(fd, fcntl.LOCK_EX)
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        lock.acquire(blocking=False)
+    except Timeout:
+        if on_wait is not None:
+            on_wait(_holder(path))
+        lock.acquire()
+    try:
         yield
     finally:
-        os.close(fd)  # releases the lock
+        lock.release()
+
+
+def _write_pid(fd: int):
+    """Write this process's PID into the lock file just acquired (what a waiter reports)."""
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+
+
+def _holder(path: Path) -> str:
+    """The PID written into a lock file by its holder, or "(unknown PID)"."""
+    try:
+        return path.read_text(errors="replace").strip() or "(unknown PID)"
+    except OSError:
+        return "(unknown PID)"
 
 
 def remove_temporary(folder: Path, name: str = "*"):
