@@ -2,7 +2,9 @@
 
 Each :class:`Node` names a stage's function, the artifacts it reads and
 writes, the config keys its own computation reads and its source files.
-Everything else is derived from :data:`GRAPH` here: the run order, the
+Everything else is derived from :data:`GRAPH` here: the run order
+(:func:`run_order`, by :class:`graphlib.TopologicalSorter` over the inputs
+and outputs), the
 upstream stages of a stage, its lineage (the config keys and code its outputs
 depend on), which stage writes an artifact (for "rerun `make <stage>`"
 messages), the CLI's stage subcommands, ``isu run`` (every stage but the
@@ -33,6 +35,7 @@ This module imports nothing from the package: it is data.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from graphlib import TopologicalSorter
 
 
 @dataclass(frozen=True)
@@ -96,8 +99,7 @@ class Node:
 
 _MODEL_CODE = "model/**/*.py"  # the full model, pure functions (incl. the ride package)
 
-#: The stages in run order (a topological order: every input is written by an earlier node).
-GRAPH: tuple[Node, ...] = (
+_NODES: tuple[Node, ...] = (  # in reading order; GRAPH is their run order
     Node("sample", "pipeline.stages.sample:run",
          inputs=(), outputs=("samples.parquet",),
          params=("design_space", "sample", "model.parameters"),  # L2 of each design needs Table A1
@@ -149,6 +151,35 @@ GRAPH: tuple[Node, ...] = (
          code=("stages/report*.py", "stages/audit.py", "moo/*.py", "paper.py", "templates/*"),  # audit.py: the comparison
          resources=("manifest",), optional=("infill.parquet", "audit_front.csv", "audit.json")),
 )
+
+
+
+def run_order(nodes) -> tuple[Node, ...]:
+    """``nodes`` in a run order: every node after the writers of its inputs and optional inputs.
+
+    :class:`graphlib.TopologicalSorter` over the artifacts each node reads
+    and writes (a cycle raises :class:`graphlib.CycleError`); of the stages
+    ready at once, the first declared runs first, so the order is
+    deterministic and keeps the declaration's where the graph allows it.
+    """
+    nodes = tuple(nodes)
+    made_by = {out: n.name for n in nodes for out in n.outputs}
+    sorter = TopologicalSorter({n.name: {made_by[a] for a in (*n.inputs, *n.optional) if a in made_by}
+                                for n in nodes})
+    sorter.prepare()
+    rank = {n.name: i for i, n in enumerate(nodes)}
+    by_name = {n.name: n for n in nodes}
+    ready, order = [], []
+    while sorter.is_active():
+        ready = sorted({*ready, *sorter.get_ready()}, key=rank.get)
+        first = ready.pop(0)
+        order.append(by_name[first])
+        sorter.done(first)
+    return tuple(order)
+
+
+#: The stages in run order (:func:`run_order`: every input is written by an earlier node).
+GRAPH: tuple[Node, ...] = run_order(_NODES)
 
 #: The file that stands for a folder artifact in the Makefile (make cannot date a folder).
 FOLDER_FILES = {"metamodels_initial": "metamodels_initial/selection.json", "metamodels": "metamodels/selection.json",

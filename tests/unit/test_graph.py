@@ -6,6 +6,7 @@ output (a folder output by the file that stands for it), its file prerequisites 
 stages whose outputs it reads; a stage that reads no artifact depends on $(CONFIG) and $(PKG).
 """
 import ast
+import graphlib
 import importlib
 import re
 from pathlib import Path
@@ -60,6 +61,24 @@ def test_graph_is_in_topological_order_and_every_artifact_has_one_writer():
             assert name in seen, f"{n.name} reads {name} (optional) before the stage that writes it"
         assert n.outputs, f"{n.name} writes nothing"
         seen.update(n.outputs)
+
+
+def test_run_order_is_derived_from_the_inputs_and_outputs():
+    """graphlib orders the nodes from what they read and write, whatever order they are declared in; ties keep
+    the declaration's order (the study's order, by hand: the audit, on demand, just before the report)."""
+    assert graph.stage_names() == ("sample", "simulate", "fit", "optimize", "refine", "sensitivity", "verify",
+                                   "trajectories", "audit", "report")
+    backwards = graph.run_order(reversed(GRAPH))
+    assert {n.name for n in backwards} == set(graph.stage_names())
+    seen = set()
+    for n in backwards:
+        assert set(n.inputs) | set(n.optional) <= seen, f"{n.name} before a writer of its inputs"
+        seen.update(n.outputs)
+    assert [n.name for n in backwards][:3] == ["audit", "sample", "simulate"]  # ties now go the other way
+    a = graph.Node("a", "m:f", inputs=("b.csv",), outputs=("a.csv",), params=(), code=())
+    b = graph.Node("b", "m:f", inputs=("a.csv",), outputs=("b.csv",), params=(), code=())
+    with pytest.raises(graphlib.CycleError):
+        graph.run_order([a, b])
 
 
 def test_upstream_and_lineage_follow_the_inputs():
