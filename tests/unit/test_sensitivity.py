@@ -8,7 +8,9 @@ n uniform over its integer levels):
   variance): ``S_i = S_T,i = c_i^2 / sum_j c_j^2``; Dd has c = 0, no effect at all;
 - ``g = z_L1 + z_L1 z_L3``: var g = 2, ``S = (1/2, 0)`` and
   ``S_T = (1, 1/2)`` for (L1, L3), the others 0 — an interaction, so first
-  and total indices differ and the total shares are not the first-order ones.
+  and total indices differ and the total shares are not the first-order ones;
+- the Ishigami function, the standard test of Sobol' estimators, with its
+  first-order and total indices and the shares they give in closed form.
 """
 import numpy as np
 import pytest
@@ -84,10 +86,25 @@ def test_interaction_separates_first_order_from_total(result):
     np.testing.assert_allclose(t["share_percent"], [200 / 3, 100 / 3, 0, 0, 0], atol=2.0)
 
 
-def test_shares_sum_to_100(result):
-    _, df = result
-    for _, g in df.groupby("response"):
-        assert g["share_percent"].sum() == pytest.approx(100.0, rel=1e-12)
+def test_ishigami_indices_and_shares_match_the_closed_form():
+    """The Ishigami function (Ishigami & Homma 1990; a = 7, b = 0.1) on L1, L3, Dz mapped to [-pi, pi]:
+    f = sin x1 + a sin^2 x2 + b x3^4 sin x1. Closed form (Sobol' & Levitan 1999): V1 = (1 + b pi^4 / 5)^2 / 2,
+    V2 = a^2 / 8, V3 = 0, V13 = 8 b^2 pi^8 / 225, so S = (0.3139, 0.4424, 0), S_T = (0.5576, 0.4424, 0.2437) and
+    the shares 100 S_T / sum S_T = (44.83, 35.57, 19.59) %; Dd and n have no effect."""
+    a, b = 7.0, 0.1
+
+    class Ishigami:
+        def predict(self, X):
+            x = -np.pi + 2 * np.pi * (np.asarray(X, float)[:, :3] - LO[:3]) / (HI[:3] - LO[:3])
+            return np.sin(x[:, 0]) + a * np.sin(x[:, 1]) ** 2 + b * x[:, 2] ** 4 * np.sin(x[:, 0])
+
+    t = table(sensitivity({"f1": Ishigami()}, section(n_base=2048, n_resamples=100), CTX), "f1")
+    np.testing.assert_allclose(t["first_order"], [0.3139, 0.4424, 0, 0, 0], atol=0.01)
+    np.testing.assert_allclose(t["total"], [0.5576, 0.4424, 0.2437, 0, 0], atol=0.01)
+    np.testing.assert_allclose(t["share_percent"], [44.83, 35.57, 19.59, 0, 0], atol=0.5)
+    live = t.iloc[:3]
+    assert (live["total_low"] <= [0.5576, 0.4424, 0.2437]).all() and ([0.5576, 0.4424, 0.2437] <= live["total_high"]).all()
+    assert list(t["distinguishable"]) == [True, True, True, False, False]
 
 
 def test_a_variable_without_effect_is_not_distinguishable(result):
