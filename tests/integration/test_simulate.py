@@ -84,11 +84,15 @@ def test_one_row_per_orbit_and_the_responses_agree_with_them(reference_run):
         assert (chaos["n_windows"] == (chaos["basin_share"] * 15).round()).all() and chaos["rms_spread"].ge(0).all()
         several += len(c) > 1
     assert several > 0  # the smoke sample has designs with a hidden orbit at 2 Hz
-    # worst_differs: the worst orbit's RMS is not the one from rest in some condition
+    # worst_differs, away from its own threshold: False where the worst orbit of every condition is the one
+    # from rest (the same row), True where some condition's worst RMS is over 1.5 times the rest start's
+    first = sims[sims["orbit_id"] == 0].set_index(["sample_id", "condition_id"])
     rest = sims[sims["from_rest"]].set_index(["sample_id", "condition_id"])["rms_acceleration"]
-    worst = sims[sims["orbit_id"] == 0].set_index(["sample_id", "condition_id"])["rms_acceleration"]
-    differs = (np.abs(worst - rest.reindex(worst.index)) > 1e-3 * worst).groupby(level=0).any()
-    pd.testing.assert_series_equal(differs, resp["worst_differs"], check_names=False)
+    same = first["from_rest"].groupby(level=0).all()
+    far = (first["rms_acceleration"] > 1.5 * rest.reindex(first.index)).groupby(level=0).any()
+    assert same.any() and far.any()  # the smoke sample has both kinds
+    assert not resp.loc[same[same].index, "worst_differs"].any()
+    assert resp.loc[far[far].index, "worst_differs"].all()
     # f1_nonperiodic: some condition's worst orbit (the RMS in f1) is the non-periodic entry
     worst = sims[sims["orbit_id"] == 0].groupby("sample_id")
     pd.testing.assert_series_equal(worst["orbit_periods"].apply(lambda k: (k == 0).any()), resp["f1_nonperiodic"],
@@ -110,6 +114,8 @@ def test_a_chaotic_condition_is_flagged_in_the_frames():
         assert d["f1_nonperiodic"] == flagged and (entry["orbit_periods"] == 0) == flagged
         assert d["f1_rms_spread_max"] == entry["rms_spread"] and (entry["rms_spread"] > 0) == flagged
         assert entry["n_windows"] == (9 if flagged else 1)
+        # worst: the chaotic window's RMS (8.2 m/s^2) is not the rest start's calm orbit (0.71 m/s^2)
+        assert d["worst_differs"] == flagged
 
 
 # A soft short-armed design at 0.2 m, 2 Hz, 20 degC: 8 of its 15 starts (the start from rest among them) take
