@@ -5,8 +5,10 @@ reference, which starts from rest, checks the table's objectives independently; 
 every start of the grid, and the last tests check the worst reading of the same designs.
 
 Expected values are independent of the stage's own table: objectives from the
-per-condition rows and the definitions (f1 = mean + 3 population std of the
-RMS, f2 = max side force); relative errors from predictions chosen as known
+per-condition rows and the definitions worked out by hand for this study's two
+conditions (f1 = mean + 3 population std of the two RMS values a >= b: the
+mean is (a + b) / 2 and the deviation (a - b) / 2, so f1 = 2a - b; f2 = max
+side force); relative errors from predictions chosen as known
 multiples of the ``solve_ivp`` reference model's objectives
 (:mod:`pipeline.model.ride_scipy`), so the answer is a round number;
 improvements ((baseline - value) / baseline * 100) and feasibility from that
@@ -38,13 +40,19 @@ ROLES = ["optimum", "baseline", "paper_optimum"] + ["pareto"] * 6
 REF_RTOL = 1e-3
 
 
+def _f1_of_two(rms):
+    """f1 of the two conditions' RMS values a >= b, by hand: (a + b) / 2 + 3 (a - b) / 2 = 2a - b."""
+    assert len(rms) == 2
+    return 2 * max(rms) - min(rms)
+
+
 def _reference(design):
     """f1, f2 and max RMS of a design from the solve_ivp reference model."""
     runs = [simulate_scipy([design[k] for k in DESIGN_VARIABLES], c.temperature_C, c.frequency_Hz,
                            c.amplitude_m, CTX.params, eos=CTX.eos) for c in CTX.study.conditions]
     assert all(r["status"] == "ok" for r in runs)
     rms = np.array([r["rms_acceleration"] for r in runs])
-    return {"f1": rms.mean() + 3.0 * rms.std(ddof=0), "f2": max(r["max_side_force"] for r in runs),
+    return {"f1": _f1_of_two(rms), "f2": max(r["max_side_force"] for r in runs),
             "max_rms": rms.max()}
 
 
@@ -111,7 +119,7 @@ def test_objectives_agree_with_the_condition_rows(verified):
         c = c[c["from_rest"]]  # the reading of the table
         assert row["f2"] == c["max_side_force"].max()
         rms = c["rms_acceleration"].to_numpy()
-        assert row["f1"] == pytest.approx(rms.mean() + 3.0 * rms.std(ddof=0), rel=1e-12)
+        assert row["f1"] == pytest.approx(_f1_of_two(rms), rel=1e-12)
         assert row["max_rms"] == rms.max()
 
 
@@ -237,7 +245,7 @@ def test_worst_reading_reads_every_orbit(worst):
         c = conditions[conditions["role"] == role]
         assert row["f2"] == c["max_side_force"].max()  # every orbit
         rms = c.loc[c["orbit_id"] == 0, "rms_acceleration"].to_numpy()  # the worst orbit per condition
-        assert row["f1"] == pytest.approx(rms.mean() + 3.0 * rms.std(ddof=0), rel=1e-12)
+        assert row["f1"] == pytest.approx(_f1_of_two(rms), rel=1e-12)
         assert row["max_rms"] == rms.max()
     opt, base = table.iloc[0], table.iloc[1]
     hidden = conditions[(conditions["role"] == "optimum") & (conditions["frequency_Hz"] == 2.0)]
