@@ -13,7 +13,9 @@ following scikit-learn's estimator contract (:mod:`.base`):
 - :mod:`.smt`: ``kriging`` (SMT KRG), ``kriging_regimes``, ``rbf``,
   ``rbf_regularized`` (SMT RBF) and ``quadratic`` (scikit-learn).
 
-Every metamodel has ``fit(X, y, regime=None, conditions=None) -> self``,
+Every metamodel is a scikit-learn estimator (``get_params``, ``set_params``,
+:func:`sklearn.base.clone`; every setting a constructor parameter) and has
+``fit(X, y, regime=None, conditions=None) -> self``,
 ``predict(X) -> (n,)``, ``refit(X, y, ..., hyperparameters=...)``,
 ``name``, ``fit_time_s`` and ``info``; some also ``predict_std(X)`` and
 ``predict_proba_regime(X)``.
@@ -22,7 +24,9 @@ from __future__ import annotations
 
 from .base import REFIT_MODES, ConditionData, Surrogate, SurrogateFitError
 from .gp import GPSurrogate
-from .regime import COMPOSED, REGIME_READINGS, Composition, ComposedSurrogate, RegimeGPSurrogate, shared_fits
+from .composition import Composition
+from .regime import COMPOSED, REGIME_READINGS, ComposedSurrogate, RegimeGPSurrogate
+from .shared import shared_fits
 from .smt import (KrigingSurrogate, QuadraticSurrogate, RBFSurrogate, RegimeKrigingSurrogate,
                   RegularizedRBFSurrogate)
 
@@ -75,15 +79,16 @@ def make_surrogate(name, lower, upper, seed=0, log_response=False, composition=N
         cls = _CLASSES[name]
     except (KeyError, TypeError):
         raise ValueError(f"unknown metamodel {name!r}; allowed: {', '.join(METAMODELS)}") from None
+    params = {"seed": seed, "log_response": log_response}
     if name in COMPOSED:
         if composition is None:
             raise ValueError(f"metamodel {name!r} needs a composition (which response of which per-condition "
                              "values)")
-        model = cls(lower, upper, seed=seed, log_response=log_response, composition=composition)
-    else:
-        model = cls(lower, upper, seed=seed, log_response=log_response)
-    if regime_reading is not None and hasattr(model, "regime_reading"):
+        params["composition"] = composition
+    if regime_reading is not None and "regime_reading" in cls._get_param_names():
         if regime_reading not in REGIME_READINGS:
             raise ValueError(f"regime_reading {regime_reading!r}; allowed: {', '.join(REGIME_READINGS)}")
-        model.regime_reading = regime_reading
+        params["regime_reading"] = regime_reading
+    model = cls(lower, upper, **params)
+    model._bounds()  # equal lengths, upper > lower: say so now rather than at the first fit
     return model

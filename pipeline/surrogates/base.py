@@ -6,6 +6,13 @@ bounds given at construction (so length scales are in bound-widths), the
 response is standardised (zero mean, unit deviation; after ``log`` with
 ``log_response=True``) and ``predict`` undoes both.
 
+Every metamodel is a :class:`sklearn.base.BaseEstimator`: each setting is
+a constructor parameter stored under its own name (``get_params``,
+``set_params`` and :func:`sklearn.base.clone` work), what a fit learns sits
+in attributes ending in ``_`` (``lower_``, ``upper_``, ``y_mean_``,
+``y_std_``, ``n_train_``, the fitted model). ``info``, ``fit_time_s`` and
+``n_train`` stay readable as before (the stages report them).
+
 ``refit`` makes a new metamodel of the same kind on new data, starting from
 this one's hyperparameters (``hyperparameters()``): ``"fixed"`` keeps them and
 only re-solves the model, ``"warm"`` optimises them again from there,
@@ -20,6 +27,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from sklearn.base import BaseEstimator, clone
 
 BLAS_THREADS = 1  # per fit / predict: multithreaded BLAS was 20x slower for these small systems under load
 PREDICT_CHUNK = 4096  # rows per predict call (SMT's Kriging builds n x n_train x d distance arrays)
@@ -83,8 +91,18 @@ class ConditionData:
         return ConditionData(self.values[idx], None if self.regimes is None else self.regimes[idx], self.labels)
 
 
-class Surrogate:
+class Surrogate(BaseEstimator):
     """Shared scaling, response transform, timing and checks; subclasses fit ``(U, z)``.
+
+    Parameters
+    ----------
+    lower, upper : array_like, shape (d,)
+        Bounds of the inputs in natural units; inputs are scaled to [0, 1]
+        with them (checked by ``fit``: equal length, upper > lower).
+    seed : int
+        Seeds the optimiser starts and the inner folds.
+    log_response : bool
+        Fit log(y) and predict exp of the fit (y must be > 0).
 
     Attributes
     ----------
@@ -92,38 +110,62 @@ class Surrogate:
     fit_time_s : float
         Wall time of the last ``fit`` [s] (NaN before).
     info : dict
-        What the fit chose and how it went (JSON-serialisable).
+        What the fit chose and how it went (JSON-serialisable; empty before).
+    n_train : int
+        Training designs of the last fit (0 before; ``n_train_``).
     """
 
     name = "surrogate"
+    fit_time_s = float("nan")  # until a fit sets its own
+    _start = None  # hyperparameters to start from (set by refit on its new, unfitted model)
+    _mode = "search"
 
     def __init__(self, lower, upper, seed=0, log_response=False):
-        self.lower = np.asarray(lower, dtype=float).ravel()
-        self.upper = np.asarray(upper, dtype=float).ravel()
-        if self.lower.shape != self.upper.shape or not np.all(self.upper > self.lower):
-            raise ValueError(f"bounds must have equal length and upper > lower; got {self.lower}, {self.upper}")
-        self.seed = int(seed)
-        self.log_response = bool(log_response)
-        self.fit_time_s = float("nan")
-        self.info = {}
-        self.n_train = 0
-        self._y_mean = 0.0
-        self._y_std = 1.0
-        self._fitted = False
-        self._start = None  # hyperparameters to start from (set by refit)
-        self._mode = "search"
+        self.lower = lower
+        self.upper = upper
+        self.seed = seed
+        self.log_response = log_response
 
-    def __repr__(self):
-        return f"{type(self).__name__}(name={self.name!r}, fitted={self._fitted}, n_train={self.n_train})"
+    def __sklearn_is_fitted__(self):
+        return hasattr(self, "n_train_")
+
+    @property
+    def n_train(self):
+        return getattr(self, "n_train_", 0)
+
+    @property
+    def info(self):
+        return self.__dict__.setdefault("info_", {})
+
+    @info.setter
+    def info(self, value):
+        self.info_ = value
+
+    def __repr__(self, N_CHAR_MAX=700):
+        return f"{type(self).__name__}(name={self.name!r}, fitted={self.__sklearn_is_fitted__()}, n_train={self.n_train})"
+
+    def _bounds(self):
+        """(lower, upper) as float arrays, checked."""
+        lower = np.asarray(self.lower, dtype=float).ravel()
+        upper = np.asarray(self.upper, dtype=float).ravel()
+        if lower.shape != upper.shape or not np.all(upper > lower):
+            raise ValueError(f"bounds must have equal length and upper > lower; got {lower}, {upper}")
+        return lower, upper
+
+    def _start_fit(self):
+        """Forget the previous fit's state; the checked bounds in ``lower_``, ``upper_``."""
+        for key in [k for k in vars(self) if k.endswith("_") and not k.startswith("_")]:
+            delattr(self, key)
+        self.lower_, self.upper_ = self._bounds()
 
     # -- scaling -----------------------------------------------------------
     def _scale(self, X):
         X = np.asarray(X, dtype=float)
-        if X.ndim != 2 or X.shape[1] != self.lower.size:
-            raise ValueError(f"X must have shape (n, {self.lower.size}); got {X.shape}")
+        if X.ndim != 2 or X.shape[1] != self.lower_.size:
+            raise ValueError(f"X must have shape (n, {self.lower_.size}); got {X.shape}")
         if not np.all(np.isfinite(X)):
             raise ValueError("X must be finite")
-        return (X - self.lower) / (self.upper - self.lower)
+        return (X - self.lower_) / (self.upper_ - self.lower_)
 
     def _forward(self, y):
         y = np.asarray(y, dtype=float).ravel()
@@ -136,7 +178,7 @@ class Surrogate:
         return y
 
     def _check_fitted(self):
-        if not self._fitted:
+        if not self.__sklearn_is_fitted__():
             raise RuntimeError(f"{self.name} metamodel is not fitted: call fit(X, y) first")
 
     # -- estimator interface ------------------------------------------------
@@ -148,6 +190,7 @@ class Surrogate:
         (:class:`ConditionData`), optional: the per-condition values ``y`` is
         composed from (only the composed metamodels use it).
         """
+        self._start_fit()
         U = self._scale(X)
         self._regime = None if regime is None else np.asarray(regime, dtype=bool).ravel()
         if self._regime is not None and len(self._regime) != len(U):
@@ -157,17 +200,17 @@ class Surrogate:
             raise ValueError(f"X has {len(U)} rows but y has {len(t)}")
         if len(t) < 2:
             raise ValueError("need at least 2 training points")
-        self._y_mean = float(np.mean(t))
+        y_mean = float(np.mean(t))
         std = float(np.std(t))
-        self._y_std = std if std > 0 else 1.0
-        z = (t - self._y_mean) / self._y_std
+        y_std = std if std > 0 else 1.0
+        z = (t - y_mean) / y_std
         self.info = {}
         t0 = time.perf_counter()
         with blas_limit():
             self._fit(U, z)
         self.fit_time_s = time.perf_counter() - t0
-        self.n_train = len(z)
-        self._fitted = True
+        self.y_mean_, self.y_std_ = y_mean, y_std
+        self.n_train_ = len(z)
         return self
 
     def predict(self, X):
@@ -178,7 +221,7 @@ class Surrogate:
         with blas_limit():
             for i in range(0, len(U), PREDICT_CHUNK):
                 z[i:i + PREDICT_CHUNK] = self._predict(U[i:i + PREDICT_CHUNK])
-        t = self._y_mean + self._y_std * z
+        t = self.y_mean_ + self.y_std_ * z
         return np.exp(t) if self.log_response else t
 
     # -- refits ----------------------------------------------------------------
@@ -187,8 +230,8 @@ class Surrogate:
         return None
 
     def clone(self):
-        """An unfitted metamodel with the same settings."""
-        return type(self)(self.lower, self.upper, seed=self.seed, log_response=self.log_response)
+        """An unfitted metamodel with the same settings (:func:`sklearn.base.clone`)."""
+        return clone(self)
 
     def refit(self, X, y, regime=None, conditions=None, hyperparameters="warm"):
         """A new metamodel of this kind fitted to ``(X, y)``, starting from this one's hyperparameters.

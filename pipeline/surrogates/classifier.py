@@ -18,6 +18,7 @@ choice is a plane in the log inputs (inner-CV Brier skill 0.96-0.99).
 from __future__ import annotations
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
 CLASSIFIER_SPACES = ("log", "unit")  # inputs of the classifier: log-scaled or scaled to the unit cube
 CLASSIFIER_DEGREES = (1, 2)  # polynomial features: a plane, or a quadric (21 terms in five inputs)
@@ -27,7 +28,7 @@ CLASSIFIER_SOLVER = "newton-cholesky"  # 6-10 Newton steps where lbfgs took 24-1
 CLASSIFIER_MAX_ITER = 1000
 
 
-class RegimeClassifier:
+class RegimeClassifier(BaseEstimator):
     """P(stop regime | design): logistic regression on polynomial features of the scaled or log-scaled inputs.
 
     The input space (:data:`CLASSIFIER_SPACES`), the degree
@@ -35,15 +36,35 @@ class RegimeClassifier:
     (:data:`CLASSIFIER_CS`) are chosen together by inner stratified CV on the
     Brier score (the mean squared error of the probability: the mixture's
     error at a jump of height h is h times it), unless given.
+
+    Parameters
+    ----------
+    lower, upper : array_like, shape (d,)
+        Bounds of the design variables (natural units, > 0 for the log space).
+    seed : int
+        Seeds the inner folds.
+
+    Attributes
+    ----------
+    space_, degree_, C_
+        The chosen input space, degree and inverse regularisation.
+    skill_ : float
+        The inner CV's Brier skill score (NaN when the choice was given).
+    train_accuracy_ : float
+    model_ : Pipeline
+        The fitted scikit-learn pipeline (features, scaling, logistic regression).
     """
 
     def __init__(self, lower, upper, seed=0):
-        self.lower, self.upper, self.seed = np.asarray(lower, float), np.asarray(upper, float), int(seed)
+        self.lower = lower
+        self.upper = upper
+        self.seed = seed
 
     def _features(self, X, space):
+        lower, upper = np.asarray(self.lower, float), np.asarray(self.upper, float)
         if space == "log":
-            return (np.log(X) - np.log(self.lower)) / (np.log(self.upper) - np.log(self.lower))
-        return (X - self.lower) / (self.upper - self.lower)
+            return (np.log(X) - np.log(lower)) / (np.log(upper) - np.log(lower))
+        return (X - lower) / (upper - lower)
 
     @staticmethod
     def _pipeline(degree, C):
@@ -85,24 +106,24 @@ class RegimeClassifier:
         0: no better than the share); NaN when ``choice`` was given.
         """
         labels = np.asarray(labels, dtype=bool)
-        self.skill = float("nan")
+        self.skill_ = float("nan")
         if choice is None:
             choice, brier = self._choose(X, labels)
             share = float(np.mean(labels))
-            self.skill = 1.0 - brier / (share * (1.0 - share))
-        self.space, self.degree, self.C = choice
-        F = self._features(X, self.space)
-        self._model = self._pipeline(self.degree, self.C).fit(F, labels)
-        self.train_accuracy = float(self._model.score(F, labels))
+            self.skill_ = 1.0 - brier / (share * (1.0 - share))
+        self.space_, self.degree_, self.C_ = choice
+        F = self._features(X, self.space_)
+        self.model_ = self._pipeline(self.degree_, self.C_).fit(F, labels)
+        self.train_accuracy_ = float(self.model_.score(F, labels))
         self._unpack()
         return self
 
     def _unpack(self):
         """The fitted pipeline's parameters as arrays, for :meth:`predict_proba`."""
-        poly, scaler, head = (step for _, step in self._model.steps)
-        self._powers = poly.powers_.astype(float)  # (features, d)
-        self._mean, self._scale = scaler.mean_, scaler.scale_
-        self._coef, self._intercept = head.coef_[0], float(head.intercept_[0])
+        poly, scaler, head = (step for _, step in self.model_.steps)
+        self.powers_ = poly.powers_.astype(float)  # (features, d)
+        self.mean_, self.scale_ = scaler.mean_, scaler.scale_
+        self.coef_, self.intercept_ = head.coef_[0], float(head.intercept_[0])
 
     def predict_proba(self, X):
         """P(stop regime) at designs (n, d) -> (n,).
@@ -114,6 +135,6 @@ class RegimeClassifier:
         """
         from scipy.special import expit
 
-        F = self._features(np.atleast_2d(np.asarray(X, dtype=float)), self.space)
-        monomials = np.prod(F[:, None, :] ** self._powers[None], axis=2)
-        return expit(((monomials - self._mean) / self._scale) @ self._coef + self._intercept)
+        F = self._features(np.atleast_2d(np.asarray(X, dtype=float)), self.space_)
+        monomials = np.prod(F[:, None, :] ** self.powers_[None], axis=2)
+        return expit(((monomials - self.mean_) / self.scale_) @ self.coef_ + self.intercept_)

@@ -131,7 +131,7 @@ class GPSurrogate(Surrogate):
     name = "gp"
 
     def hyperparameters(self):
-        return np.array(self._gp.kernel_.theta, dtype=float) if self._fitted else None
+        return np.array(self.gp_.kernel_.theta, dtype=float) if self.__sklearn_is_fitted__() else None
 
     def _attempts(self, d):
         """(label, kernel, optimise?) in the order tried."""
@@ -167,17 +167,17 @@ class GPSurrogate(Surrogate):
             raise SurrogateFitError("Gaussian-process fit failed from every start: "
                                     + "; ".join(f"{a['start']}: {a['outcome']}" for a in attempts)
                                     + ". Check the training data for duplicate designs or outliers.")
-        self._gp, caught, label = chosen
+        self.gp_, caught, label = chosen
         self.info = self._describe(attempts, label, caught)
 
     def _describe(self, attempts, label, caught):
-        amplitude, length, noise = _params(self._gp)
-        cond = _condition(self._gp)
+        amplitude, length, noise = _params(self.gp_)
+        cond = _condition(self.gp_)
         lo, hi = GP_LENGTH_BOUNDS
         return {"kernel": f"Matern(nu={GP_NU}) ARD + white noise", "optimizer": "L-BFGS-B",
                 "amplitude": amplitude, "length_scale": [float(v) for v in length],
                 "length_at_bound": [bool(v <= lo * 1.0001 or v >= hi * 0.9999) for v in length],
-                "noise": noise, "likelihood": float(self._gp.log_marginal_likelihood_value_),
+                "noise": noise, "likelihood": float(self.gp_.log_marginal_likelihood_value_),
                 "condition_number": cond, "ill_conditioned": bool(cond > GP_WARN_CONDITION),
                 "fallback": None if label == attempts[0]["start"] else label, "attempts": attempts,
                 "warnings": caught}
@@ -186,7 +186,7 @@ class GPSurrogate(Surrogate):
         # the posterior mean k(U, X_train) alpha from the fitted attributes, as GaussianProcessRegressor.predict
         # computes it (the white-noise term is zero off the training points), without its input checks (which
         # cost more than the product for the optimiser's populations)
-        gp = self._gp
+        gp = self.gp_
         return gp.kernel_.k1(U, gp.X_train_) @ gp.alpha_
 
     def predict_std(self, X):
@@ -199,6 +199,6 @@ class GPSurrogate(Surrogate):
         U = self._scale(X)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "predicted variances smaller than 0": clipped to 0 by sklearn
-            mean, std = self._gp.predict(U, return_std=True)
-        s = self._y_std * std
-        return np.exp(self._y_mean + self._y_std * mean) * s if self.log_response else s
+            mean, std = self.gp_.predict(U, return_std=True)
+        s = self.y_std_ * std
+        return np.exp(self.y_mean_ + self.y_std_ * mean) * s if self.log_response else s

@@ -15,7 +15,7 @@ regimes reaches 0.82 from rest (SMT's Kriging 0.80). So:
   :data:`REGIME_MIN_DESIGNS` each) and a
   :class:`~pipeline.surrogates.gp.GPSurrogate` per regime. The response is
   its expectation over the conditions' regimes, composed by the study's own
-  formula (:class:`Composition`: f1 = mean + lambda sigma, max_rms = max,
+  formula (:class:`~pipeline.surrogates.composition.Composition`: f1 = mean + lambda sigma, max_rms = max,
   f2 = max), with the regimes drawn together: one uniform u per design, the
   stop at every condition whose probability exceeds u (a design stop-prone
   enough for the less likely stop also rides the likelier one: every design
@@ -52,58 +52,31 @@ Kriging deviations; composed, the conditions' Kriging deviations added
 through the composition's Jacobian as if fully correlated: an upper bound to
 first order).
 
-:func:`shared_fits` lets the fit stage fit each per-condition model once for
-the responses composed of the same values (f1 and max_rms both of the RMS)
-and each classifier once for the quantities sharing its labels: within the
-context, identical fits are memoised.
-
-(Over 400 lines by this docstring: the record of what was measured belongs
-with the choices it justifies.)
+:func:`~pipeline.surrogates.shared.shared_fits` lets the fit stage fit each
+per-condition model once for the responses composed of the same values (f1
+and max_rms both of the RMS) and each classifier once for the quantities
+sharing its labels: within the context, identical fits are memoised. The
+composition itself is :mod:`pipeline.surrogates.composition`.
 """
 from __future__ import annotations
 
-import contextlib
-import hashlib
-import pickle
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
 from .base import ConditionData, Surrogate, SurrogateFitError, blas_limit
 from .classifier import RegimeClassifier
+from .composition import Composition
 from .gp import GPSurrogate
+from .shared import shared
 
 REGIME_MIN_DESIGNS = 10  # fewest training designs of a regime for a classifier and a model of its own
 REGIME_MIN_REFIT = 3  # ... in a refit that keeps a split fit's hyperparameters (a CV fold of a small sample)
 COMPOSE_CHECK_RTOL = 1e-6  # the composition of the training values must reproduce the training response
 SIMILAR_CORRELATION = 0.9  # a condition correlating this well with an earlier one shares its kernel hyperparameters
-JACOBIAN_STEP = 1e-6  # relative step of the finite-difference Jacobian of a composition (predict_std)
 
 #: The metamodels that need per-condition values (``conditions`` in ``fit``) and a :class:`Composition`.
 COMPOSED = ("gp_composed",)
-
-_MEMO = None  # dict while a shared_fits() context is open
-
-
-@contextlib.contextmanager
-def shared_fits():
-    """Within this context, per-condition fits of identical data and settings are done once."""
-    global _MEMO
-    outer = _MEMO
-    _MEMO = {} if outer is None else outer
-    try:
-        yield
-    finally:
-        _MEMO = outer
-
-
-def _digest(*parts):
-    h = hashlib.sha256()
-    for p in parts:
-        h.update(p.tobytes() if isinstance(p, np.ndarray) else pickle.dumps(p))
-    return h.hexdigest()
-
 
 def _correlation(a, b):
     """Pearson correlation of two columns (0 when one is constant)."""
@@ -113,46 +86,6 @@ def _correlation(a, b):
 
 #: How the regime metamodels read their two regimes (``fit.regime_reading``): the likelier one, or the expectation.
 REGIME_READINGS = ("likeliest", "expected")
-
-
-@dataclass(frozen=True)
-class Composition:
-    """How a response is made of per-condition values: the study's own formula.
-
-    Attributes
-    ----------
-    response : str
-        A name of :data:`pipeline.model.study.RESPONSES` (f1, f2, max_rms).
-    quantity : {"rms", "side"}
-        Which per-condition values it is made of: the RMS body acceleration
-        (f1, max_rms) or the peak side force (f2).
-    settings : StudySettings
-        lambda and the deviation of f1.
-    """
-
-    response: str
-    quantity: str
-    settings: object
-
-    def __call__(self, values):
-        """The response of per-condition values (n, k) -> (n,)."""
-        from ..model.study import RESPONSES
-
-        compute = {r.name: r.compute for r in RESPONSES}[self.response]
-        values = np.asarray(values, dtype=float)
-        rms, side = (values, None) if self.quantity == "rms" else (None, values)
-        return np.asarray(compute(rms, side, self.settings), dtype=float)
-
-    def jacobian(self, values):
-        """d response / d value of each condition (n, k), central differences."""
-        J = np.empty_like(values)
-        for j in range(values.shape[1]):
-            h = JACOBIAN_STEP * np.maximum(np.abs(values[:, j]), 1.0)
-            up, down = values.copy(), values.copy()
-            up[:, j] += h
-            down[:, j] -= h
-            J[:, j] = (self(up) - self(down)) / (2 * h)
-        return J
 
 
 class _RegimeModel:
@@ -189,8 +122,8 @@ class _RegimeModel:
 
     def hyperparameters(self):
         return {"two": self.classifier is not None,
-                "classifier": None if self.classifier is None else (self.classifier.space, self.classifier.degree,
-                                                                   self.classifier.C),
+                "classifier": None if self.classifier is None else (self.classifier.space_, self.classifier.degree_,
+                                                                   self.classifier.C_),
                 "gp": [m.hyperparameters() for m in self.models]}
 
     def predict(self, X, with_std=False, reading="expected"):
@@ -221,56 +154,53 @@ class _RegimeModel:
         if self.unsplit is not None and self.designs_per_regime[1]:
             d["one_model_because"] = self.unsplit
         if self.classifier is not None:
-            d.update(classifier_inputs=self.classifier.space, classifier_degree=self.classifier.degree,
-                     classifier_C=self.classifier.C, classifier_cv_brier_skill=self.classifier.skill,
-                     classifier_train_accuracy=self.classifier.train_accuracy)
+            d.update(classifier_inputs=self.classifier.space_, classifier_degree=self.classifier.degree_,
+                     classifier_C=self.classifier.C_, classifier_cv_brier_skill=self.classifier.skill_,
+                     classifier_train_accuracy=self.classifier.train_accuracy_)
         d["gp"] = [{k: m.info[k] for k in ("length_scale", "noise", "condition_number", "fallback")}
                    for m in self.models]
         return d
 
 
+def _new_classifier(X, labels, lower, upper, seed, choice):
+    return RegimeClassifier(lower, upper, seed).fit(X, labels, choice)
+
+
 def _fit_classifier(X, labels, lower, upper, seed, choice):
-    """A fitted :class:`RegimeClassifier` (``choice`` None: by inner CV), memoised inside :func:`shared_fits`."""
-    key = None
-    if _MEMO is not None:
-        key = _digest("classifier", X, labels, lower, upper, seed, choice)
-        if key in _MEMO:
-            return _MEMO[key]
-    clf = RegimeClassifier(lower, upper, seed).fit(X, labels, choice)
-    if key is not None:
-        _MEMO[key] = clf
-    return clf
+    """A fitted :class:`RegimeClassifier` (``choice`` None: by inner CV), shared inside ``shared_fits``."""
+    return shared(_new_classifier, X, labels, lower, upper, seed, choice)[0]
+
+
+def _new_regime_model(X, y, labels, lower, upper, seed, log_response, start, mode):
+    return _RegimeModel(lower, upper, seed, log_response).fit(X, y, labels, start, mode)
 
 
 def _fit_regime_model(X, y, labels, lower, upper, seed, log_response, start, mode):
-    """A fitted :class:`_RegimeModel`, memoised inside :func:`shared_fits`."""
-    key = None
-    if _MEMO is not None:
-        key = _digest(X, y, np.zeros(0) if labels is None else labels, lower, upper, seed, log_response, start, mode)
-        if key in _MEMO:
-            return _MEMO[key], True
-    model = _RegimeModel(lower, upper, seed, log_response).fit(X, y, labels, start, mode)
-    if key is not None:
-        _MEMO[key] = model
-    return model, False
+    """(a fitted :class:`_RegimeModel`, whether it was shared) inside ``shared_fits``."""
+    return shared(_new_regime_model, X, y, labels, lower, upper, seed, log_response, start, mode)
 
 
 class _RegimeBase(Surrogate):
     """Validation, timing and refits shared by the regime metamodels (they fit natural X and y directly).
 
-    ``regime_reading`` (:data:`REGIME_READINGS`, config ``fit.regime_reading``)
-    is how ``predict`` reads the two regimes: the likelier one's value
-    (default) or their probability-weighted expectation.
+    Parameters
+    ----------
+    lower, upper, seed, log_response
+        As for :class:`~pipeline.surrogates.base.Surrogate`.
+    regime_reading : {"likeliest", "expected"}
+        How ``predict`` reads the two regimes (:data:`REGIME_READINGS`,
+        config ``fit.regime_reading``): the likelier one's value or their
+        probability-weighted expectation.
     """
 
-    regime_reading = "likeliest"
-
-    def clone(self):
-        twin = super().clone()
-        twin.regime_reading = self.regime_reading
-        return twin
+    def __init__(self, lower, upper, seed=0, log_response=False, regime_reading="likeliest"):
+        super().__init__(lower, upper, seed=seed, log_response=log_response)
+        self.regime_reading = regime_reading
 
     def fit(self, X, y, regime=None, conditions=None):
+        if self.regime_reading not in REGIME_READINGS:
+            raise ValueError(f"regime_reading {self.regime_reading!r}; allowed: {', '.join(REGIME_READINGS)}")
+        self._start_fit()
         self._scale(X)  # validates shape and finiteness
         X = np.asarray(X, dtype=float)
         y = np.asarray(y, dtype=float).ravel()
@@ -284,8 +214,7 @@ class _RegimeBase(Surrogate):
         with blas_limit():
             self._fit_parts(X, y, regime, conditions)
         self.fit_time_s = time.perf_counter() - t0
-        self.n_train = len(y)
-        self._fitted = True
+        self.n_train_ = len(y)
         return self
 
     def predict(self, X):
@@ -321,15 +250,15 @@ class RegimeGPSurrogate(_RegimeBase):
 
     def _fit_parts(self, X, y, regime, conditions):
         labels = None if regime is None else np.asarray(regime, dtype=bool).ravel()
-        self._part, shared = _fit_regime_model(X, y, labels, self.lower, self.upper, self.seed, self.log_response,
-                                               self._start, self._mode)
-        self.info = {**self._part.describe(), "reading": self.regime_reading, "shared_fit": shared}
+        self.part_, hit = _fit_regime_model(X, y, labels, self.lower_, self.upper_, self.seed, self.log_response,
+                                            self._start, self._mode)
+        self.info = {**self.part_.describe(), "reading": self.regime_reading, "shared_fit": hit}
 
     def hyperparameters(self):
-        return self._part.hyperparameters() if self._fitted else None
+        return self.part_.hyperparameters() if self.__sklearn_is_fitted__() else None
 
     def _predict_parts(self, X, with_std):
-        mean, p, std = self._part.predict(X, with_std, self.regime_reading)
+        mean, p, std = self.part_.predict(X, with_std, self.regime_reading)
         return mean, p, std
 
 
@@ -344,19 +273,13 @@ class ComposedSurrogate(_RegimeBase):
 
     name = "gp_composed"
 
-    def __init__(self, lower, upper, seed=0, log_response=False, composition=None):
-        super().__init__(lower, upper, seed=seed, log_response=log_response)
-        if composition is None:
-            raise ValueError("gp_composed needs a composition")
+    def __init__(self, lower, upper, seed=0, log_response=False, regime_reading="likeliest", composition=None):
+        super().__init__(lower, upper, seed=seed, log_response=log_response, regime_reading=regime_reading)
         self.composition = composition
 
-    def clone(self):
-        twin = type(self)(self.lower, self.upper, seed=self.seed, log_response=self.log_response,
-                          composition=self.composition)
-        twin.regime_reading = self.regime_reading
-        return twin
-
     def _fit_parts(self, X, y, regime, conditions):
+        if self.composition is None:
+            raise ValueError("gp_composed needs a composition")
         if not isinstance(conditions, ConditionData):
             raise SurrogateFitError(f"{self.name} of {self.composition.response} needs the per-condition "
                                     f"{self.composition.quantity} values of the training designs")
@@ -372,20 +295,20 @@ class ComposedSurrogate(_RegimeBase):
         R = conditions.regimes
         if self._start is not None and len(self._start) != V.shape[1]:
             self._start, self._mode = None, "search"  # other conditions than the fit started from
-        self.labels = tuple(conditions.labels)
-        self._parts, self._sources, shared = [], [], []
+        self.labels_ = tuple(conditions.labels)
+        self.parts_, self.sources_, hits = [], [], []
         for j in range(V.shape[1]):
             labels = None if R is None else np.asarray(R[:, j], dtype=bool)
             start, mode, source = self._part_start(V, j)
-            part, hit = _fit_regime_model(X, V[:, j], labels, self.lower, self.upper, self.seed, self.log_response,
+            part, hit = _fit_regime_model(X, V[:, j], labels, self.lower_, self.upper_, self.seed, self.log_response,
                                           start, mode)
-            self._parts.append(part)
-            self._sources.append(source)
-            shared.append(hit)
+            self.parts_.append(part)
+            self.sources_.append(source)
+            hits.append(hit)
         self.info = {"response": self.composition.response, "quantity": self.composition.quantity,
-                     "reading": f"{self.regime_reading}, per condition", "shared_fit": all(shared),
-                     "conditions": {lab: {**p.describe(), "hyperparameters_of": lab if src is None else self.labels[src]}
-                                    for lab, p, src in zip(self.labels, self._parts, self._sources)}}
+                     "reading": f"{self.regime_reading}, per condition", "shared_fit": all(hits),
+                     "conditions": {lab: {**p.describe(), "hyperparameters_of": lab if src is None else self.labels_[src]}
+                                    for lab, p, src in zip(self.labels_, self.parts_, self.sources_)}}
 
     def _part_start(self, V, j):
         """(start, mode, source) of condition ``j``'s fit.
@@ -402,27 +325,27 @@ class ComposedSurrogate(_RegimeBase):
         if self._start is not None:
             source = self._start[j]["shared_from"]
             if source is not None:
-                return {**self._parts[source].hyperparameters(), "classifier": self._start[j]["classifier"]}, "fixed", source
+                return {**self.parts_[source].hyperparameters(), "classifier": self._start[j]["classifier"]}, "fixed", source
             return self._start[j], self._mode, None
         for i in range(j):
-            if self._sources[i] is None and _correlation(V[:, i], V[:, j]) > SIMILAR_CORRELATION:
-                return self._parts[i].hyperparameters(), "fixed", i  # its classifier's form too, refitted on its labels
+            if self.sources_[i] is None and _correlation(V[:, i], V[:, j]) > SIMILAR_CORRELATION:
+                return self.parts_[i].hyperparameters(), "fixed", i  # its classifier's form too, refitted on its labels
         return None, "search", None
 
     def hyperparameters(self):
-        if not self._fitted:
+        if not self.__sklearn_is_fitted__():
             return None
-        return [{**p.hyperparameters(), "shared_from": src} for p, src in zip(self._parts, self._sources)]
+        return [{**p.hyperparameters(), "shared_from": src} for p, src in zip(self.parts_, self.sources_)]
 
     def predict_conditions(self, X):
         """Per-condition predictions at ``X`` (n, d): (mixture means (n, k), P(stop) (n, k))."""
         self._check_fitted()
         self._scale(X)
-        out = [p.predict(np.asarray(X, dtype=float), reading=self.regime_reading) for p in self._parts]
+        out = [p.predict(np.asarray(X, dtype=float), reading=self.regime_reading) for p in self.parts_]
         return np.column_stack([o[0] for o in out]), np.column_stack([o[1] for o in out])
 
     def _predict_parts(self, X, with_std):
-        out = [p.regime_predictions(X, with_std) for p in self._parts]
+        out = [p.regime_predictions(X, with_std) for p in self.parts_]
         calm, stop, P = (np.column_stack([o[i] for o in out]) for i in range(3))
         if self.regime_reading == "likeliest" and not with_std:  # the optimizer's hot path: one composition
             return self.composition(np.where(P > 0.5, stop, calm)), P.max(axis=1), None

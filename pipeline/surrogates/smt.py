@@ -85,7 +85,7 @@ class KrigingSurrogate(Surrogate):
                 model, problem = None, f"{type(e).__name__}: {e}"
             attempts.append({"option": label, "outcome": problem or "ok"})
             if problem is None:
-                self._model = model
+                self.model_ = model
                 self.info = self._describe(model, None if i == 0 else label, attempts, caught)
                 return
         self.info = {"attempts": attempts}
@@ -149,7 +149,7 @@ class KrigingSurrogate(Surrogate):
         return info
 
     def _predict(self, U):
-        return self._model.predict_values(U).ravel()
+        return self.model_.predict_values(U).ravel()
 
 
 # ---------------------------------------------------------------------------
@@ -209,7 +209,7 @@ class RBFSurrogate(Surrogate):
             raise SurrogateFitError(f"{self.name}: every (d0, reg) of the grid gave a singular system; "
                                     "duplicate designs in the training data?")
         try:
-            self._model = _rbf_train(U, z, d0, reg)
+            self.model_ = _rbf_train(U, z, d0, reg)
         except np.linalg.LinAlgError as e:
             raise SurrogateFitError(f"{self.name}: RBF system singular (d0={d0}, reg={reg}): {e}; "
                                     "duplicate designs in the training data?") from None
@@ -217,10 +217,10 @@ class RBFSurrogate(Surrogate):
             len(self.reg_grid) > 1 and reg in (self.reg_grid[0], self.reg_grid[-1]))
         self.info = {"d0": float(d0), "reg": float(reg), "poly_degree": RBF_POLY_DEGREE, "cv_folds": folds,
                      "cv_rmse_standardised": cv_rmse, "on_grid_edge": bool(edge),
-                     "condition_number": float(np.linalg.cond(self._model.mtx))}
+                     "condition_number": float(np.linalg.cond(self.model_.mtx))}
 
     def _predict(self, U):
-        return self._model.predict_values(U).ravel()
+        return self.model_.predict_values(U).ravel()
 
 
 class RegularizedRBFSurrogate(RBFSurrogate):
@@ -247,15 +247,15 @@ class QuadraticSurrogate(Surrogate):
         from sklearn.pipeline import make_pipeline
         from sklearn.preprocessing import PolynomialFeatures
 
-        self._model = make_pipeline(PolynomialFeatures(degree=2), LinearRegression()).fit(U, z)
-        n_terms = self._model[0].n_output_features_
+        self.model_ = make_pipeline(PolynomialFeatures(degree=2), LinearRegression()).fit(U, z)
+        n_terms = self.model_[0].n_output_features_
         if len(z) < n_terms:
             self.info = {"n_terms": int(n_terms), "underdetermined": True}
         else:
             self.info = {"n_terms": int(n_terms), "underdetermined": False}
 
     def _predict(self, U):
-        return self._model.predict(U)
+        return self.model_.predict(U)
 
 
 # ---------------------------------------------------------------------------
@@ -288,9 +288,9 @@ class RegimeKrigingSurrogate(Surrogate):
         counts = [0, 0] if regime is None else [int((~regime).sum()), int(regime.sum())]
         unit = (np.zeros(U.shape[1]), np.ones(U.shape[1]))
         if regime is None or min(counts) < REGIME_MIN_DESIGNS:
-            self._classifier = None
-            self._models = [KrigingSurrogate(*unit, seed=self.seed).fit(U, z)]
-            self.info = {"regimes": 1, "designs_per_regime": counts, "kriging": self._models[0].info,
+            self.classifier_ = None
+            self.models_ = [KrigingSurrogate(*unit, seed=self.seed).fit(U, z)]
+            self.info = {"regimes": 1, "designs_per_regime": counts, "kriging": self.models_[0].info,
                          "reason": "no regime labels" if regime is None else
                          f"a regime has fewer than {REGIME_MIN_DESIGNS} designs"}
             return
@@ -298,20 +298,20 @@ class RegimeKrigingSurrogate(Surrogate):
         from sklearn.pipeline import make_pipeline
         from sklearn.preprocessing import PolynomialFeatures, StandardScaler
 
-        self._classifier = make_pipeline(PolynomialFeatures(degree=2), StandardScaler(),
+        self.classifier_ = make_pipeline(PolynomialFeatures(degree=2), StandardScaler(),
                                          LogisticRegression(C=REGIME_CLASSIFIER_C, max_iter=10000))
-        self._classifier.fit(U, regime)
-        self._models = [KrigingSurrogate(*unit, seed=self.seed).fit(U[regime == r], z[regime == r])
+        self.classifier_.fit(U, regime)
+        self.models_ = [KrigingSurrogate(*unit, seed=self.seed).fit(U[regime == r], z[regime == r])
                         for r in (False, True)]
         self.info = {"regimes": 2, "designs_per_regime": counts,
                      "classifier": "logistic regression, quadratic features",
-                     "classifier_train_accuracy": float(self._classifier.score(U, regime)),
-                     "kriging_free": self._models[0].info, "kriging_on_stop": self._models[1].info}
+                     "classifier_train_accuracy": float(self.classifier_.score(U, regime)),
+                     "kriging_free": self.models_[0].info, "kriging_on_stop": self.models_[1].info}
 
     def _predict(self, U):
-        if self._classifier is None:
-            return self._models[0].predict(U)
-        on_stop = self._classifier.predict(U).astype(bool)
-        return np.where(on_stop, self._models[1].predict(U), self._models[0].predict(U))
+        if self.classifier_ is None:
+            return self.models_[0].predict(U)
+        on_stop = self.classifier_.predict(U).astype(bool)
+        return np.where(on_stop, self.models_[1].predict(U), self.models_[0].predict(U))
 
 

@@ -117,12 +117,12 @@ def test_the_composite_is_the_expected_response_over_the_regimes():
     V[:, 1] -= 4.0 * on[:, 1]
     on[:, 1] = False  # condition 2 in one regime
     m = composed("f1", reading="expected").fit(X, f1_by_hand(V), conditions=ConditionData(V, on, ("a", "b")))
-    part = m._parts[0]
+    part = m.parts_[0]
     assert m.info["conditions"]["a"]["regimes"] == 2 and m.info["conditions"]["b"]["regimes"] == 1
     Xq = designs(50, 14)
     p = part.classifier.predict_proba(Xq)
     calm, stop = (g.predict(Xq) for g in part.models)
-    b = m._parts[1].models[0].predict(Xq)
+    b = m.parts_[1].models[0].predict(Xq)
     expected = p * f1_by_hand(np.column_stack([stop, b])) + (1 - p) * f1_by_hand(np.column_stack([calm, b]))
     np.testing.assert_allclose(m.predict(Xq), expected, rtol=1e-9)
     means, proba = m.predict_conditions(Xq)
@@ -132,7 +132,7 @@ def test_the_composite_is_the_expected_response_over_the_regimes():
     std = m.predict_std(Xq)
     assert std.shape == (50,) and np.all(std >= 0) and np.all(np.isfinite(std))
     # the default reading: the likelier regime of each condition, composed
-    m.regime_reading = "likeliest"
+    m.set_params(regime_reading="likeliest")  # a reading of the same fit
     likeliest = f1_by_hand(np.column_stack([np.where(p > 0.5, stop, calm), b]))
     np.testing.assert_allclose(m.predict(Xq), likeliest, rtol=1e-9)
     np.testing.assert_allclose(m.predict_conditions(Xq)[0][:, 0], np.where(p > 0.5, stop, calm), rtol=1e-9)
@@ -201,7 +201,7 @@ def test_f1_and_max_rms_share_their_per_condition_fits(study):
     info = json.loads(out.validation.query("response == 'max_rms' and model == 'gp_composed' and split == 'test'")
                       ["info"].iloc[0])
     assert info["shared_fit"] is True and info["conditions_from"] == "per-condition stop labels"
-    assert out.models["f1"]._parts[0] is out.models["max_rms"]._parts[0]
+    assert out.models["f1"].parts_[0] is out.models["max_rms"].parts_[0]
 
 
 def test_the_final_model_is_refit_on_every_design_and_reproducible():

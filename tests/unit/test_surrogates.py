@@ -335,7 +335,7 @@ def test_the_regime_classifier_learns_a_two_regime_boundary():
     far = np.abs(margin) > 0.1
     assert np.all((p[far] > 0.5) == on_t[far])  # away from the boundary: never wrong
     assert np.mean((p > 0.5) == on_t) > 0.95
-    assert clf.C in (1.0, 10.0, 100.0, 1000.0)
+    assert clf.C_ in (1.0, 10.0, 100.0, 1000.0)
 
 
 @pytest.mark.parametrize("choice", [("log", 1, 1000.0), ("unit", 2, 10.0), None])
@@ -343,7 +343,7 @@ def test_the_regime_classifiers_probability_is_scikit_learns_pipeline(choice):
     """predict_proba writes the fitted pipeline out; scikit-learn's own predict_proba is the reference."""
     _, on = two_regimes(X_TRAIN_BIG)
     clf = RegimeClassifier(LO, HI, seed=0).fit(X_TRAIN_BIG, on, choice)
-    reference = clf._model.predict_proba(clf._features(X_TEST, clf.space))[:, 1]
+    reference = clf.model_.predict_proba(clf._features(X_TEST, clf.space_))[:, 1]
     assert np.abs(clf.predict_proba(X_TEST) - reference).max() < 1e-12
     assert np.abs(clf.predict_proba(X_TEST[:1]) - reference[:1]).max() < 1e-12  # one design
 
@@ -379,7 +379,7 @@ def test_regime_readings_likeliest_takes_one_regimes_value_expected_mixes_them()
     expected = make_surrogate("gp_regimes", LO, HI, seed=0, regime_reading="expected").fit(X_TRAIN_BIG, y, regime=on)
     assert likeliest.regime_reading == "likeliest" and likeliest.clone().regime_reading == "likeliest"
     assert expected.clone().regime_reading == "expected"
-    calm, stop, p, _, _ = likeliest._part.regime_predictions(X_TEST)
+    calm, stop, p, _, _ = likeliest.part_.regime_predictions(X_TEST)
     np.testing.assert_allclose(likeliest.predict(X_TEST), np.where(p > 0.5, stop, calm), rtol=1e-12)
     np.testing.assert_allclose(expected.predict(X_TEST), p * stop + (1 - p) * calm, rtol=1e-12)
     unsure = (p > 0.1) & (p < 0.9)
@@ -390,4 +390,4 @@ def test_regime_readings_likeliest_takes_one_regimes_value_expected_mixes_them()
 
 def test_the_fast_krigings_mean_is_scikit_learns(smooth_fits):
     m = smooth_fits["gp"]
-    np.testing.assert_allclose(m.predict(X_TEST), m._y_mean + m._y_std * m._gp.predict(unit(X_TEST)), rtol=1e-12)
+    np.testing.assert_allclose(m.predict(X_TEST), m.y_mean_ + m.y_std_ * m.gp_.predict(unit(X_TEST)), rtol=1e-12)
