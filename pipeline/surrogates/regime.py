@@ -267,8 +267,11 @@ class ComposedSurrogate(_RegimeBase):
 
     Parameters
     ----------
+    lower, upper, seed, log_response, regime_reading
+        As for :class:`_RegimeBase`.
     composition : Composition
-        The response and the per-condition quantity it is made of.
+        The response and the per-condition quantity it is made of (``fit``
+        refuses None).
     """
 
     name = "gp_composed"
