@@ -12,7 +12,7 @@ from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from ...config import Section as _Section
+from ...sections import Section as _Section
 from ...model.parameters import (CHARGE_CHOICES, CHECK_VALVE_CHOICES, DESIGN_VARIABLES, EOS_CHOICES,
                                  ISUParameters, temperature_problem)
 from ...model.ride import RideSettings
