@@ -105,7 +105,7 @@ GRAPH: tuple[Node, ...] = (
     Node("simulate", "pipeline.stages.simulate:run",
          inputs=("samples.parquet",), outputs=("simulations.parquet", "responses.parquet"),
          params=("model", "study", "simulate.max_failed_share"),  # n_jobs, batch_size: same results
-         code=("stages/simulate.py", "workers.py", _MODEL_CODE), resources=("store",)),
+         code=("stages/simulate.py", "study_tables.py", "workers.py", _MODEL_CODE), resources=("store",)),
     Node("fit", "pipeline.stages.fit:run",
          inputs=("responses.parquet",), outputs=("validation.csv", "predictions.csv", "metamodels_initial"),
          params=("fit",), code=("stages/fit.py", "surrogates/*.py", "jsonable.py")),
@@ -127,18 +127,18 @@ GRAPH: tuple[Node, ...] = (
          params=("sensitivity",), code=("stages/sensitivity.py",)),
     Node("verify", "pipeline.stages.verify:run",
          inputs=("pareto.csv", "optimum.json"), outputs=("verification.csv", "verification_conditions.csv"),
-         params=("verify",), code=("stages/verify.py",)),
+         params=("verify",), code=("stages/verify.py", "moo/*.py", "study_tables.py")),
     Node("trajectories", "pipeline.stages.trajectories:run",  # the baseline's runs, the chosen optimum's basins
          inputs=("optimum.json",),
          outputs=("trajectories.parquet", "static_curves.parquet", "trajectories.json", "basins.parquet"),
          params=("model", "study", "trajectories"),  # Fig. 12 and the basins run at the study amplitude
-         code=("stages/trajectories.py", "paper.py", "jsonable.py", _MODEL_CODE), section="trajectories"),
+         code=("stages/trajectories.py", "trajectory_tables.py", "paper.py", "jsonable.py", _MODEL_CODE), section="trajectories"),
     Node("audit", "pipeline.stages.audit:run",  # NSGA-II on the full model: thousands of designs, on demand
          inputs=(), outputs=("audit_front.csv", "audit.json"),
          params=("model", "study", "design_space", "audit.pop_size", "audit.n_gen", "audit.seed",
                  "audit.reference_factor", "audit.reference_point"),  # n_jobs, batch_size: same results
-         code=("stages/audit.py", "stages/optimize.py", "stages/simulate.py", "moo/*.py", "workers.py", "jsonable.py",
-               _MODEL_CODE),
+         code=("stages/audit.py", "stages/optimize.py", "stages/simulate.py", "study_tables.py", "moo/*.py",
+               "workers.py", "jsonable.py", _MODEL_CODE),
          resources=("store",), on_demand=True),
     Node("report", "pipeline.stages.report:run",
          inputs=("samples.parquet", "simulations.parquet", "responses.parquet", "validation.csv",
@@ -146,7 +146,7 @@ GRAPH: tuple[Node, ...] = (
                  "verification_conditions.csv", "trajectories.parquet", "static_curves.parquet",
                  "trajectories.json", "basins.parquet"),
          outputs=("report",), params=("report",),
-         code=("stages/report*.py", "stages/audit.py", "moo/*.py", "paper.py", "templates/*"),  # audit.py: the comparison
+         code=("stages/report.py", "report/*.py", "moo/*.py", "trajectory_tables.py", "paper.py", "templates/*"),
          resources=("manifest",), optional=("infill.parquet", "audit_front.csv", "audit.json")),
 )
 

@@ -21,10 +21,9 @@ from . import graph
 from .artifacts import RunFolder, atomic_path
 from .config import load_config
 from .model.parameters import DESIGN_VARIABLES
-from .model.study import OBJECTIVES
-from .moo import hypervolume, verified_front
+from .model.study import DESIGN_COLUMNS, OBJECTIVES
+from .moo import hypervolume, pipeline_designs, verified_front
 from .runner import run_all
-from .stages.audit import pipeline_designs
 
 OBJ = tuple(o.name for o in OBJECTIVES)
 #: The stages each replicate runs: what the recommendation and its verification depend on.
@@ -48,7 +47,7 @@ def summary_row(folder: RunFolder, seed, reference_hv=None):
     ver, opt = folder.read("verification.csv"), folder.read("optimum.json")
     hist = folder.read("refine_history.csv")
     rec = ver[ver["role"] == "optimum"].iloc[0]
-    designs = pipeline_designs(responses, ver, infill)
+    designs = pipeline_designs(responses, ver, DESIGN_COLUMNS, infill)
     F = designs[list(OBJ)].to_numpy(float)[verified_front(designs, OBJ, DESIGN_VARIABLES)]
     ref = np.array([opt["refine"]["reference_point"][o] for o in OBJ], float)
     hv = hypervolume(F, ref)

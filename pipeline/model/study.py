@@ -351,6 +351,9 @@ CONSTRAINT_RESPONSE = Objective("max_rms", "m/s^2", "max_rms = max a_RMS", r"$\m
                                 _max_rms)
 #: Every per-design response a metamodel is fitted to: the objectives, then the constraint response.
 RESPONSES = OBJECTIVES + (CONSTRAINT_RESPONSE,)
+#: Columns of a table of full-model designs that its verified front needs (:func:`pipeline.moo.verified_front`):
+#: the design, L2, the responses, feasible.
+DESIGN_COLUMNS = (*DESIGN_VARIABLES, "L2", *(r.name for r in RESPONSES), "feasible")
 
 
 def objectives(rms, side, settings: StudySettings):

@@ -77,3 +77,24 @@ def spread_indices(F, k, keep=()):
         picked.append(int(j))
         free = free[free != j]
     return np.sort(np.asarray(picked, dtype=int))
+
+
+def front_rows(pareto, front_points, objectives):
+    """Positions of the rows of a predicted front the verify stage simulates: ``front_points`` spread along it
+    (:func:`spread_indices` on the predicted objectives, the columns ``<name>_pred``; "all" or 0: every row).
+
+    Parameters
+    ----------
+    pareto : DataFrame
+        The predicted front (``pareto.csv``), a column ``<name>_pred`` per objective.
+    front_points : int or "all"
+    objectives : sequence of str
+        The objectives' names, in order (the first is the one the points are spread along).
+
+    Returns
+    -------
+    ndarray of int
+    """
+    k = 0 if front_points == "all" else int(front_points)
+    return spread_indices(pareto[[f"{name}_pred" for name in objectives]].to_numpy(float), k)
+

@@ -1,6 +1,8 @@
 """The hypervolume indicator and its reference rule: one definition for refine, the audit and the report."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -49,3 +51,23 @@ def reference_from(section, reference_objectives):
     F = np.asarray(reference_objectives(), float)
     return section.reference_factor * F, f"{section.reference_factor:g} x the baseline's full-model objectives " \
                                          "(audit.reference_factor)", F
+
+
+def compare_fronts(F_surrogate, F_direct, ref):
+    """Hypervolumes of two verified fronts on the same reference point and their ratio.
+
+    Parameters
+    ----------
+    F_surrogate, F_direct : array_like, shape (k, n_obj)
+        Full-model objectives of the surrogate pipeline's and of the audit's front.
+    ref : array_like, shape (n_obj,)
+
+    Returns
+    -------
+    dict
+        ``hypervolume_surrogate``, ``hypervolume_direct``, ``ratio``
+        (surrogate / direct; NaN when the direct front has none), ``reference_point``.
+    """
+    hs, hd = hypervolume(F_surrogate, ref), hypervolume(F_direct, ref)
+    return {"hypervolume_surrogate": hs, "hypervolume_direct": hd, "ratio": hs / hd if hd > 0 else math.nan,
+            "reference_point": [float(r) for r in ref]}

@@ -106,6 +106,12 @@ class Scalarization:
         return i, details
 
 
+def make_scalarization(section, F_front, names):
+    """The selection rule of a config section (``selection``, ``weights``, ``bound``: the ``optimize``
+    section, validated where it entered) as a :class:`Scalarization` on the front ``F_front``."""
+    return Scalarization(section.selection, F_front, weights=section.weights, bound=section.bound, names=names)
+
+
 def decision_set(F, chosen, share):
     """Front points within ``share`` of the front's range of the chosen point in every objective.
 

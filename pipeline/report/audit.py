@@ -2,7 +2,7 @@
 
 Shown only when the run folder holds a current audit (``make audit``; the
 report node's optional inputs ``audit_front.csv``, ``audit.json``). The
-numbers come from :mod:`pipeline.stages.audit`'s pure functions: both
+numbers come from :mod:`pipeline.moo`'s pure functions: both
 fronts on full-model values, their hypervolumes on the audit's reference
 point, the ratio surrogate / direct, and the designs and simulations each
 spent.
@@ -15,11 +15,12 @@ from matplotlib.figure import Figure
 
 from .. import graph
 from ..model.parameters import DESIGN_VARIABLES
-from ..moo import verified_front
-from .audit import OBJ, compare_fronts, pipeline_cost, pipeline_designs
-from .report_format import sig, table_view
-from .report_tables import objective, role
+from ..model.study import DESIGN_COLUMNS, OBJECTIVES
+from ..moo import compare_fronts, pipeline_cost, pipeline_designs, verified_front
+from .format import sig, table_view
+from .tables import objective, role
 
+OBJ = tuple(o.name for o in OBJECTIVES)
 SURROGATE_LABEL = "surrogate pipeline (verified front)"
 #: The stages whose wall time is the surrogate pipeline's: those the verified front depends on.
 SURROGATE_STAGES = graph.upstream("verify")
@@ -40,7 +41,7 @@ def comparison(inputs, manifest):
     -------
     dict or None
         ``hypervolume_surrogate``, ``hypervolume_direct``, ``ratio``,
-        ``reference_point`` (:func:`~pipeline.stages.audit.compare_fronts`),
+        ``reference_point`` (:func:`~pipeline.moo.compare_fronts`),
         ``surrogate`` and ``direct`` (the two fronts, DataFrames), ``table``
         (one row per method), ``record`` (``audit.json``), ``baseline`` (its
         verification row or None), ``designs_share`` (the pipeline's designs
@@ -50,11 +51,11 @@ def comparison(inputs, manifest):
         return None
     rec, direct = inputs["audit.json"], inputs["audit_front.csv"]
     responses, ver, infill = inputs["responses.parquet"], inputs["verification.csv"], inputs.get("infill.parquet")
-    designs = pipeline_designs(responses, ver, infill)
+    designs = pipeline_designs(responses, ver, DESIGN_COLUMNS, infill)
     surrogate = designs.iloc[verified_front(designs, OBJ, DESIGN_VARIABLES)].reset_index(drop=True)
     cmp = compare_fronts(surrogate[list(OBJ)].to_numpy(float), direct[list(OBJ)].to_numpy(float),
                          [rec["reference_point"][o] for o in OBJ])
-    n_designs, n_runs = pipeline_cost(responses, ver, infill)
+    n_designs, n_runs = pipeline_cost(responses, ver, DESIGN_VARIABLES, infill)
     timings = manifest.get("timings", {})
     budget, batches = rec["budget"], rec.get("batches", {})
     # The wall time is the audit's last run: say so when that run loaded checkpointed batches.

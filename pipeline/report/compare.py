@@ -17,9 +17,9 @@ import pandas as pd
 from .. import paper
 from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES
 from ..model.study import crank_length_of
-from .report_model_figures import KN, stop_note
-from .report_format import finite, fmt
-from .report_tables import conditions_note, objective, role, selected_note, selected_test_row, stop_contacts
+from .model_figures import KN, stop_note
+from .format import finite, fmt
+from .tables import conditions_note, objective, role, selected_note, selected_test_row, stop_contacts
 
 AGREE_RTOL = 0.01  # |ours - paper| / |paper| below this reads "agrees"
 AGREE_ATOL_PP = 1.0  # ... and for quantities in percent, |ours - paper| below this many percentage points
@@ -344,7 +344,7 @@ def comparison_table(inputs, runs, ctx):
     inputs : dict
         The run's artifacts by file name (``verification.csv``, ``optimum.json``, ...).
     runs : dict
-        The baseline trajectories (:func:`pipeline.stages.trajectories.as_runs`).
+        The baseline trajectories (:func:`pipeline.trajectory_tables.as_runs`).
     ctx : ModelContext
     """
     run = Run(inputs, runs, ctx)

@@ -4,7 +4,7 @@ Every function returns a :class:`matplotlib.figure.Figure` built without
 pyplot's global state (so nothing needs closing and no display is touched);
 the report stage saves it as PNG. Figure numbers are the paper's. Where the
 paper reports a number (:mod:`pipeline.paper`), the figure shows it next to
-ours. The baseline's figures (7-12) are in :mod:`.report_model_figures`.
+ours. The baseline's figures (7-12) are in :mod:`.model_figures`.
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from .. import paper
 from ..model.parameters import DESIGN_VARIABLES
-from .report_tables import OBJECTIVES, objective, role
+from .tables import OBJECTIVES, objective, role
 
 VARIABLE_LABELS = {"L1": "L1 [m]", "L3": "L3 [m]", "Dz": "Dz [mm]", "Dd": "Dd [mm]", "n": "n [-]", "L2": "L2 [m]"}
 VARIABLE_SCALE = {"L1": 1.0, "L3": 1.0, "Dz": 1e3, "Dd": 1e3, "n": 1.0, "L2": 1.0}  # to the label's unit

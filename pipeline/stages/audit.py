@@ -21,9 +21,9 @@ designs the audit evaluated (full-model values), and ``audit.json``
 (budget, designs and simulations used, wall time, hypervolume and its
 reference point, the front's knee point, best f1 and f2).
 
-The comparison with the surrogate pipeline (:func:`pipeline_designs`,
-:func:`pipeline.moo.verified_front`, :func:`pipeline.moo.hypervolume`, :func:`compare_fronts`) is pure and
-is drawn by the report. Reference point of every hypervolume: the ``audit``
+The comparison with the surrogate pipeline (:func:`pipeline.moo.pipeline_designs`,
+:func:`pipeline.moo.verified_front`, :func:`pipeline.moo.hypervolume`, :func:`pipeline.moo.compare_fronts`) is
+pure and is drawn by the report. Reference point of every hypervolume: the ``audit``
 section's rule (:func:`reference_point`), by default ``reference_factor`` 1.1 x the baseline design's
 full-model (f1, f2) (the baseline of Table A1; the audit simulates it
 itself, the same numbers the verify stage reports for it), or an explicit
@@ -39,7 +39,7 @@ import pandas as pd
 
 from ..jsonable import jsonable
 from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
-from ..model.study import OBJECTIVES
+from ..model.study import DESIGN_COLUMNS, OBJECTIVES
 from ..moo import Scalarization, hypervolume, reference_from, verified_front
 from .optimize import RMS_RESPONSE, SurrogateStudy, run_nsga2
 from .simulate import baseline_objectives, simulate
@@ -49,11 +49,6 @@ OBJ = tuple(o.name for o in OBJECTIVES)
 SERVED = (*OBJ, RMS_RESPONSE)
 #: Columns of ``audit_front.csv``.
 FRONT_COLUMNS = ["eval_id", "generation", *DESIGN_VARIABLES, "L2", *OBJ, RMS_RESPONSE, "feasible"]
-#: Columns a table of full-model designs needs for its verified front (:func:`pipeline.moo.verified_front`).
-DESIGN_COLUMNS = [*DESIGN_VARIABLES, "L2", *OBJ, RMS_RESPONSE, "feasible"]
-#: verification.csv roles that are designs the surrogate pipeline found (the baseline and the paper's
-#: optimum are references: simulated, counted, but not on its front).
-FOUND_ROLES = ("optimum", "proposal", "pareto")
 
 
 # --------------------------------------------------------------------------- the full model as "metamodels"
@@ -161,67 +156,7 @@ class _Served:
         return self.full.evaluate(X)[self.name].to_numpy(float)
 
 
-# --------------------------------------------------------------------------- fronts and hypervolume
-
-def pipeline_designs(responses, verification, infill=None):
-    """Every design the surrogate pipeline ran on the full model, with its full-model values.
-
-    Parameters
-    ----------
-    responses : DataFrame
-        ``responses.parquet`` (the sample).
-    verification : DataFrame
-        ``verification.csv``; its rows of :data:`FOUND_ROLES` join the table,
-        the baseline and the paper's optimum (references) do not.
-    infill : DataFrame, optional
-        ``infill.parquet`` of the refine stage (the responses' columns).
-
-    Returns
-    -------
-    DataFrame
-        ``source`` (sample, infill, verify:<role>) and :data:`DESIGN_COLUMNS`.
-    """
-    parts = [responses.assign(source="sample")]
-    if infill is not None and len(infill):
-        parts.append(infill.assign(source="infill"))
-    found = verification[verification["role"].isin(FOUND_ROLES)]
-    parts.append(found.assign(source="verify:" + found["role"].astype(str)))
-    return pd.concat([p[["source", *DESIGN_COLUMNS]] for p in parts], ignore_index=True)
-
-
-def pipeline_cost(responses, verification, infill=None):
-    """Designs and simulations the surrogate pipeline spent: ``(distinct designs, design runs)``.
-
-    Distinct designs over the sample, the infill and every verified row (the
-    baseline and the paper's optimum included); design runs count a design
-    each time a stage simulated it (verify re-runs the optimum).
-    """
-    cols = list(DESIGN_VARIABLES)
-    parts = [responses[cols], verification[cols]] + ([infill[cols]] if infill is not None else [])
-    designs = pd.concat(parts, ignore_index=True)
-    runs = len(responses) + (len(infill) if infill is not None else 0) + len(verification[cols].drop_duplicates())
-    return int(len(designs.drop_duplicates())), int(runs)
-
-
-def compare_fronts(F_surrogate, F_direct, ref):
-    """Hypervolumes of the two verified fronts on the same reference point and their ratio.
-
-    Parameters
-    ----------
-    F_surrogate, F_direct : array_like, shape (k, n_obj)
-        Full-model (f1, f2) of the surrogate pipeline's and of the audit's front.
-    ref : array_like, shape (n_obj,)
-
-    Returns
-    -------
-    dict
-        ``hypervolume_surrogate``, ``hypervolume_direct``, ``ratio``
-        (surrogate / direct; NaN when the direct front has none), ``reference_point``.
-    """
-    hs, hd = hypervolume(F_surrogate, ref), hypervolume(F_direct, ref)
-    return {"hypervolume_surrogate": hs, "hypervolume_direct": hd, "ratio": hs / hd if hd > 0 else math.nan,
-            "reference_point": [float(r) for r in ref]}
-
+# --------------------------------------------------------------------------- the reference point
 
 def reference_point(section, ctx):
     """The hypervolume's reference point, its rule and the baseline's full-model objectives (None when explicit),

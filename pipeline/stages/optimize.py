@@ -54,7 +54,8 @@ import pandas as pd
 from ..jsonable import jsonable
 from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
 from ..model.study import CONSTRAINT_RESPONSE, OBJECTIVES, RESPONSES, crank_length_of
-from ..moo import Scalarization, non_dominated, spread_indices
+from ..moo import front_rows as moo_front_rows
+from ..moo import make_scalarization, non_dominated
 from ..moo.infill import exclusion
 from ..moo.repair import integer_levels, integer_repair
 from . import StageError
@@ -277,17 +278,6 @@ def extract_front(X, F, G):
     return least[non_dominated(F[least])], False
 
 
-# --------------------------------------------------------------------------- selection
-
-def make_scalarization(section, F_front):
-    """The selection rule of ``section`` (:class:`pipeline.moo.Scalarization`) on the front ``F_front``."""
-    try:
-        return Scalarization(section.selection, F_front, weights=section.weights, bound=section.bound,
-                             names=OBJECTIVE_RESPONSES)
-    except ValueError as e:
-        raise StageError(f"optimize.{e}") from None
-
-
 # --------------------------------------------------------------------------- polish
 
 def _merit(study, scal, X):
@@ -440,7 +430,7 @@ def optimize(models, section, ctx, start=None, n_gen=None, exclude=None, max_sto
     Xf = Xf[order]
     Ff = pareto[pred].to_numpy()
 
-    scal = make_scalarization(section, Ff)
+    scal = make_scalarization(section, Ff, OBJECTIVE_RESPONSES)
     if feasible_found:
         i, details = scal.choose(Ff)
     else:
@@ -497,10 +487,9 @@ def optimistic_front(models, section, ctx, start, n_gen, exclude=None, optimism=
 
 
 def front_rows(pareto, front_points):
-    """Positions of the ``pareto`` rows the verify stage simulates: ``front_points`` spread along the front
-    (:func:`spread_indices` on the predicted objectives; "all" or 0: every row)."""
-    k = 0 if front_points == "all" else int(front_points)
-    return spread_indices(pareto[[f"{name}_pred" for name in OBJECTIVE_RESPONSES]].to_numpy(float), k)
+    """:func:`pipeline.moo.front_rows` on the study's objectives, for refine, which passes it to its final plan
+    with two arguments (issue 15: goes when refine binds the objectives itself)."""
+    return moo_front_rows(pareto, front_points, OBJECTIVE_RESPONSES)
 
 
 def run(inputs, section, ctx):

@@ -7,8 +7,7 @@ import numpy as np
 from ..jsonable import jsonable
 from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, INTEGER_VARIABLES, PAPER_OPTIMUM_DESIGN
 from ..model.study import OBJECTIVES, RESPONSES
-from ..moo import decision_set, verified_front
-from .optimize import front_rows, make_scalarization
+from ..moo import decision_set, front_rows, make_scalarization, verified_front
 from .refine_plan import _Batch, _unit
 
 OBJ = tuple(o.name for o in OBJECTIVES)
@@ -40,7 +39,7 @@ def recommend(data, infill, models, ctx):
     front = data.iloc[rows].reset_index(drop=True)
     origin = np.asarray(_origins(front, infill), dtype=object)
     F = front[list(OBJ)].to_numpy(float)
-    i, details = make_scalarization(osec, F).choose(F)
+    i, details = make_scalarization(osec, F, OBJ).choose(F)
     close = decision_set(F, i, osec.decision_share)
     best = front.iloc[i]
     X = best[list(DESIGN_VARIABLES)].to_numpy(float)[None, :]
@@ -94,14 +93,14 @@ def count_designs(data, n_samples, record, pareto, ctx):
 
     verify simulates the recommendation, the proposal, the baseline, the
     paper's optimum and, with ``verify.verify_front``, ``verify.front_points``
-    front points (:func:`pipeline.stages.optimize.front_rows`); those not
+    front points (:func:`pipeline.moo.front_rows`); those not
     simulated already count.
     """
     vsec = ctx.config.verify
     X = [[float(d[v]) for v in DESIGN_VARIABLES]
          for d in (record["design"], record["proposal"]["design"], BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN)]
     if vsec.verify_front and len(pareto):
-        X += pareto[list(DESIGN_VARIABLES)].to_numpy(float)[front_rows(pareto, vsec.front_points)].tolist()
+        X += pareto[list(DESIGN_VARIABLES)].to_numpy(float)[front_rows(pareto, vsec.front_points, OBJ)].tolist()
     batch = _Batch(_unit(data[list(DESIGN_VARIABLES)].to_numpy(float), ctx), ctx)
     verified_new = sum(batch.add(x, "verify") for x in X)
     return {"samples": int(n_samples), "infill": int(len(data) - n_samples), "verify_new": int(verified_new),

@@ -41,11 +41,9 @@ from ..jsonable import jsonable
 from ..model.characteristics import static_curves
 from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, EOS_CHOICES
 from ..model.ride import basins, reasons, steady_trajectory
+from ..trajectory_tables import CURVE_COLUMNS, GAS_PREFIX, HISTORY_COLUMNS
 from . import StageError
 
-HISTORY_COLUMNS = ("t", "x_s", "v_s", "w", "acc", "side_force", "spring_force", "damper_force", "motion_ratio")
-CURVE_COLUMNS = ("w", "piston_travel", "rod_angle", "motion_ratio", "wheel_force", "side_force", "reach")
-GAS_PREFIX = "gas_pressure_"
 RUNS = ("sweep", "study")
 # The basins figure (issue 8, point 6): the optimum at 1 Hz, where the soft designs' calm orbit and their
 # rebound-stop orbit coexist, on a grid that holds the study's 5 x 3 starts (MODEL.md 6.1) and refines it.
@@ -160,31 +158,3 @@ def run(inputs, section, ctx):
                                         "runs": summary, "basins": {"design": optimum, **where}}),
         "basins.parquet": basin_table,
     }
-
-
-def as_runs(trajectories, curves, summary):
-    """The stage's three outputs back as the figures' dict of runs.
-
-    Returns
-    -------
-    dict
-        ``temperatures`` (tuple of float), ``curves[T]`` (the dict of
-        :func:`static_curves`), ``sweep[T]`` and ``study[T]`` (the dict of
-        :func:`steady_trajectory`: status, message, scalar figures with
-        missing values as NaN, ``history`` or None), ``sweep_amplitude``,
-        ``sweep_frequency``, ``study_amplitude``, ``study_frequency``.
-    """
-    temps = tuple(float(t) for t in summary["temperatures_C"])
-    out = {"temperatures": temps, "curves": {}, "sweep": {}, "study": {}}
-    for T in temps:
-        c = curves[curves["temperature_C"] == T]
-        out["curves"][T] = {**{k: c[k].to_numpy() for k in CURVE_COLUMNS},
-                            "gas_pressure": {e: c[GAS_PREFIX + e].to_numpy() for e in EOS_CHOICES}}
-    for entry in summary["runs"]:
-        r = {k: (np.nan if v is None else v) for k, v in entry.items()}
-        T, name = float(r["temperature_C"]), r["run"]
-        h = trajectories[(trajectories["run"] == name) & (trajectories["temperature_C"] == T)]
-        r["history"] = {k: h[k].to_numpy() for k in HISTORY_COLUMNS} if r["status"] == "ok" and len(h) else None
-        out[name][T] = r
-        out[f"{name}_amplitude"], out[f"{name}_frequency"] = float(r["amplitude_m"]), float(r["frequency_Hz"])
-    return out

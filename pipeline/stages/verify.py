@@ -6,7 +6,7 @@ front, made by the refine stage) and the metamodels' last proposal (role
 condition, next to the paper's baseline design (Table A1), the
 paper's own optimum (Table 1, for comparison) and, with ``verify_front``,
 ``front_points`` Pareto points spread evenly along the front in normalised f1
-(:func:`~pipeline.stages.optimize.front_rows`, the rule of the refine
+(:func:`~pipeline.moo.front_rows`, the rule of the refine
 stage's front check; ``all`` or 0: every point), all in one vectorised
 :func:`evaluate_designs` batch
 (identical designs are simulated once). Each design runs the whole grid of
@@ -25,9 +25,9 @@ import pandas as pd
 
 from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES, PAPER_OPTIMUM_DESIGN
 from ..model.study import OBJECTIVES, ORBIT_CHOICES, RESPONSES, evaluate_designs
+from ..moo import front_rows
+from ..study_tables import study_frames
 from . import StageError
-from .optimize import front_rows
-from .simulate import study_frames
 
 #: Roles of the verified designs, in the order of the table.
 ROLES = ("optimum", "proposal", "baseline", "paper_optimum", "pareto")
@@ -61,7 +61,7 @@ def _design_rows(pareto, optimum, verify_front, front_points="all"):
             raise StageError(f"pareto.csv lacks columns {missing}: rerun `make optimize`")
         cols = [*DESIGN_VARIABLES, *OBJECTIVE_PRED_COLUMNS] + [c for c in PRED_COLUMNS
                                                               if c not in OBJECTIVE_PRED_COLUMNS and c in pareto]
-        for rec in pareto[cols].iloc[front_rows(pareto, front_points)].to_dict("records"):
+        for rec in pareto[cols].iloc[front_rows(pareto, front_points, [o.name for o in OBJECTIVES])].to_dict("records"):
             rows.append({"role": "pareto", **rec})
     df = pd.DataFrame(rows)
     for c in PRED_COLUMNS:
@@ -122,7 +122,7 @@ def verify(pareto, optimum, section, ctx):
         message, improvement_f1_percent, improvement_f2_percent (vs the
         baseline, positive = better).
     conditions : DataFrame
-        The rows per condition and orbit (:data:`pipeline.stages.simulate.SIM_COLUMNS`:
+        The rows per condition and orbit (:data:`pipeline.study_tables.SIM_COLUMNS`:
         ``orbit_id`` 0 the worst, ``basin_share``, ``from_rest``; ``sample_id``
         renamed ``design_id``) of the optimum, the baseline and the paper's
         optimum, plus ``role``.

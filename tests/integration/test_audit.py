@@ -14,8 +14,8 @@ import pytest
 
 from pipeline.config import load_config
 from pipeline.runner import run_stage
-from pipeline.moo import hypervolume
-from pipeline.stages.audit import FRONT_COLUMNS, compare_fronts
+from pipeline.moo import compare_fronts, hypervolume
+from pipeline.stages.audit import FRONT_COLUMNS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SMOKE = os.path.join(ROOT, "configs", "smoke.yaml")

@@ -13,7 +13,7 @@ import pytest
 from pipeline.config import ModelContext, load_config, parse_config
 from pipeline.model.study import evaluate_designs
 from pipeline.runner import run_stage
-from pipeline.stages.simulate import SIM_COLUMNS, study_frames
+from pipeline.study_tables import SIM_COLUMNS, study_frames
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SMOKE = os.path.join(ROOT, "configs", "smoke.yaml")

@@ -23,8 +23,9 @@ from scipy.optimize import brentq
 from pipeline.config import ModelContext, parse_config
 from pipeline.model.parameters import DESIGN_VARIABLES, sun2025
 from pipeline.model.study import crank_length_of
+from pipeline.moo import Scalarization
 from pipeline.stages import StageError
-from pipeline.stages.optimize import Scalarization, make_repair, optimize
+from pipeline.stages.optimize import make_repair, optimize
 
 CFG = parse_config({"optimize": {"pop_size": 60, "n_gen": 100, "seed": 11}})
 CTX = ModelContext(CFG)

@@ -11,7 +11,8 @@ from pipeline import paper
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL_MD = ROOT / "docs" / "MODEL.md"
-REPORT_SOURCES = [*(ROOT / "pipeline" / "stages").glob("report*.py"), *(ROOT / "pipeline" / "templates").glob("*")]
+REPORT_SOURCES = [ROOT / "pipeline" / "stages" / "report.py", *(ROOT / "pipeline" / "report").glob("*.py"),
+                  *(ROOT / "pipeline" / "templates").glob("*")]
 UNITS = {"m/s^2", "N", "m", "-", "%", "degC", "Hz"}
 
 
@@ -81,7 +82,7 @@ def test_shares_add_up_to_100_percent():
 
 
 def test_the_comparison_has_a_row_for_every_number():
-    from pipeline.stages.report_compare import ROWS
+    from pipeline.report.compare import ROWS
 
     rows = [r.paper.value if isinstance(r.paper, paper.Reported) else r.paper for r in ROWS]
     scaled = [v * r.scale for v, r in zip(rows, ROWS)]

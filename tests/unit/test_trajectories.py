@@ -13,8 +13,8 @@ from pipeline.model.characteristics import static_curves
 from pipeline.model.parameters import BASELINE_DESIGN
 from pipeline.model.ride import steady_trajectory
 from pipeline.stages import StageError
-from pipeline.stages.trajectories import BASIN_COLUMNS, BASIN_TRAVEL, BASIN_VELOCITY, HISTORY_COLUMNS, as_runs, \
-    basins_frame, run
+from pipeline.stages.trajectories import BASIN_COLUMNS, BASIN_TRAVEL, BASIN_VELOCITY, basins_frame, run
+from pipeline.trajectory_tables import HISTORY_COLUMNS, as_runs
 
 FAILING_AMPLITUDE = 2.0  # [m]: at 3 Hz the baseline's arm passes the vertical, the damped stops notwithstanding
 

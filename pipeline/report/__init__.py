@@ -1,0 +1,16 @@
+"""The report of a run: figures, tables, the comparison with the paper and the Markdown / HTML documents.
+
+It reads the run's artifacts (as the report stage passes them in) and
+renders; it runs no model and imports no stage module. :func:`build_report`
+is what the report stage (:mod:`pipeline.stages.report`) calls.
+
+Modules: :mod:`.build` (the report's figures and tables, assembled),
+:mod:`.render` (captions, the templates' context, Jinja2), :mod:`.tables`
+(the tables), :mod:`.figures` (Figs. 13-15 and the fronts),
+:mod:`.model_figures` (the baseline's Figs. 7-12 and the basins),
+:mod:`.compare` (ours against the paper), :mod:`.audit` (the verified front
+against the audit's), :mod:`.format` (number formats and table views).
+"""
+from .build import build_report
+
+__all__ = ["build_report"]
