@@ -135,7 +135,7 @@ _NODES: tuple[Node, ...] = (  # in reading order; GRAPH is their run order
          params=("sensitivity",), code=("stages/sensitivity.py",)),
     Node("verify", "pipeline.stages.verify:run",
          inputs=("pareto.csv", "optimum.json"), outputs=("verification.csv", "verification_conditions.csv"),
-         params=("verify",), code=("stages/verify.py",)),
+         params=("verify",), code=("stages/verify.py", "moo/*.py", "study_tables.py")),
     Node("trajectories", "pipeline.stages.trajectories:run",  # the baseline's runs, the chosen optimum's basins
          inputs=("optimum.json",),
          outputs=("trajectories.parquet", "static_curves.parquet", "trajectories.json", "basins.parquet"),
@@ -154,7 +154,7 @@ _NODES: tuple[Node, ...] = (  # in reading order; GRAPH is their run order
                  "verification_conditions.csv", "trajectories.parquet", "static_curves.parquet",
                  "trajectories.json", "basins.parquet"),
          outputs=("report",), params=("report",),
-         code=("stages/report*.py", "stages/audit.py", "moo/*.py", "paper.py", "templates/*"),  # audit.py: the comparison
+         code=("stages/report.py", "report/*.py", "moo/*.py", *_SEAM_CODE, _MODEL_CODE, "templates/*"),
          resources=("manifest",), optional=("infill.parquet", "audit_front.csv", "audit.json")),
 )
 

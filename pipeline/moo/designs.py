@@ -1,12 +1,9 @@
 """The designs a run simulated on the full model, what they cost, and two fronts compared by hypervolume."""
 from __future__ import annotations
 
-import math
-
 import pandas as pd
 
 from ..problem import modelled_limits, objective_names
-from .hypervolume import hypervolume
 
 #: verification.csv roles that are designs the surrogate pipeline found (the reference designs, such as the
 #: ISU's baseline and the paper's optimum, are simulated and counted, but not on its front).
@@ -60,23 +57,3 @@ def pipeline_cost(responses, verification, names, infill=None):
     designs = pd.concat(parts, ignore_index=True)
     runs = len(responses) + (len(infill) if infill is not None else 0) + len(verification[cols].drop_duplicates())
     return int(len(designs.drop_duplicates())), int(runs)
-
-
-def compare_fronts(F_surrogate, F_direct, ref):
-    """Hypervolumes of the two verified fronts on the same reference point and their ratio.
-
-    Parameters
-    ----------
-    F_surrogate, F_direct : array_like, shape (k, n_obj)
-        Full-model objectives of the surrogate pipeline's and of the audit's front.
-    ref : array_like, shape (n_obj,)
-
-    Returns
-    -------
-    dict
-        ``hypervolume_surrogate``, ``hypervolume_direct``, ``ratio``
-        (surrogate / direct; NaN when the direct front has none), ``reference_point``.
-    """
-    hs, hd = hypervolume(F_surrogate, ref), hypervolume(F_direct, ref)
-    return {"hypervolume_surrogate": hs, "hypervolume_direct": hd, "ratio": hs / hd if hd > 0 else math.nan,
-            "reference_point": [float(r) for r in ref]}

@@ -23,7 +23,7 @@ reference point, the front's knee point, best f1 and f2).
 
 The comparison with the surrogate pipeline (:func:`pipeline.moo.designs.pipeline_designs`,
 :func:`pipeline.moo.verified_front`, :func:`pipeline.moo.hypervolume`,
-:func:`pipeline.moo.designs.compare_fronts`) is pure and is drawn by the report. Reference point of every hypervolume: the ``audit``
+:func:`pipeline.moo.compare_fronts`) is pure and is drawn by the report. Reference point of every hypervolume: the ``audit``
 section's rule (:func:`reference_point`), by default ``reference_factor`` 1.1 x the baseline design's
 full-model (f1, f2) (the baseline of Table A1; the audit simulates it
 itself, the same numbers the verify stage reports for it), or an explicit

@@ -15,7 +15,7 @@ import pytest
 from pipeline.config import load_config
 from pipeline.runner import run_stage
 from pipeline.moo import hypervolume
-from pipeline.moo.designs import compare_fronts
+from pipeline.moo import compare_fronts
 from pipeline.problems import problem_of
 from pipeline.stages.audit import front_columns
 

@@ -71,6 +71,7 @@ class IsuSine:
     regime_prefix = "stop_"
     regime_column = "stop_contact"
     regime_word = "stop"
+    report_kind = "isu"  # the paper's report (pipeline.report.build_report)
     #: The verify stage's columns beyond the responses: both readings' objectives (MODEL.md 7).
     verify_columns = (*READING_COLUMNS, "worst_differs")
 

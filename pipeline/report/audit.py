@@ -2,7 +2,7 @@
 
 Shown only when the run folder holds a current audit (``make audit``; the
 report node's optional inputs ``audit_front.csv``, ``audit.json``). The
-numbers come from :mod:`pipeline.stages.audit`'s pure functions: both
+numbers come from :mod:`pipeline.moo`'s pure functions: both
 fronts on full-model values, their hypervolumes on the audit's reference
 point, the ratio surrogate / direct, and the designs and simulations each
 spent.
@@ -15,16 +15,12 @@ from matplotlib.figure import Figure
 
 from .. import graph
 from ..model.parameters import DESIGN_VARIABLES
-from ..moo import verified_front
-from ..model.study import OBJECTIVES
-from ..moo.designs import compare_fronts, pipeline_cost, pipeline_designs
+from ..model.study import DESIGN_COLUMNS, OBJECTIVES
+from ..moo import compare_fronts, pipeline_cost, pipeline_designs, verified_front
+from .format import sig, table_view
+from .tables import objective, role
 
 OBJ = tuple(o.name for o in OBJECTIVES)
-#: The ISU's columns of a table of full-model designs (issue 15: the report takes them from the problem next).
-_COLUMNS = [*DESIGN_VARIABLES, "L2", *OBJ, "max_rms", "feasible"]
-from .report_format import sig, table_view
-from .report_tables import objective, role
-
 SURROGATE_LABEL = "surrogate pipeline (verified front)"
 #: The stages whose wall time is the surrogate pipeline's: those the verified front depends on.
 SURROGATE_STAGES = graph.upstream("verify")
@@ -45,7 +41,7 @@ def comparison(inputs, manifest):
     -------
     dict or None
         ``hypervolume_surrogate``, ``hypervolume_direct``, ``ratio``,
-        ``reference_point`` (:func:`~pipeline.stages.audit.compare_fronts`),
+        ``reference_point`` (:func:`~pipeline.moo.compare_fronts`),
         ``surrogate`` and ``direct`` (the two fronts, DataFrames), ``table``
         (one row per method), ``record`` (``audit.json``), ``baseline`` (its
         verification row or None), ``designs_share`` (the pipeline's designs
@@ -55,7 +51,7 @@ def comparison(inputs, manifest):
         return None
     rec, direct = inputs["audit.json"], inputs["audit_front.csv"]
     responses, ver, infill = inputs["responses.parquet"], inputs["verification.csv"], inputs.get("infill.parquet")
-    designs = pipeline_designs(responses, ver, _COLUMNS, infill)
+    designs = pipeline_designs(responses, ver, DESIGN_COLUMNS, infill)
     surrogate = designs.iloc[verified_front(designs, OBJ, DESIGN_VARIABLES)].reset_index(drop=True)
     cmp = compare_fronts(surrogate[list(OBJ)].to_numpy(float), direct[list(OBJ)].to_numpy(float),
                          [rec["reference_point"][o] for o in OBJ])

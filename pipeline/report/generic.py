@@ -22,8 +22,8 @@ from ..moo import verified_front
 from ..moo.designs import design_columns, pipeline_designs
 from ..moo.hypervolume import hypervolume, reference_from
 from ..problem import objective_names
-from . import report_tables as rt
-from .report_format import seconds, sig, table_view
+from . import tables as rt
+from .format import seconds, sig, table_view
 
 
 def verified_designs(inputs, problem):
@@ -121,16 +121,18 @@ def tables(inputs, manifest, problem):
     }
 
 
-def run(inputs, section, problem, manifest):
-    """The generic report (same signature and outputs as :func:`pipeline.stages.report.run`)."""
-    from .report import environment, figure_png  # here: report imports this module on its own first use
+def build_generic_report(inputs, manifest, problem, figure_dpi):
+    """The report of any problem from the protocol alone (same inputs and outputs as
+    :func:`pipeline.report.build_report`, the paper's ISU report)."""
+    from .build import figure_png
+    from .render import environment
 
     cfg = problem.config
     verified = verified_designs(inputs, problem)
     hv = fronts(inputs, problem, verified)
-    images = {"pareto_front.png": figure_png(pareto_figure(inputs, problem, verified), section.figure_dpi),
+    images = {"pareto_front.png": figure_png(pareto_figure(inputs, problem, verified), figure_dpi),
               "metamodels.png": figure_png(metamodel_figure(inputs["validation.csv"], inputs["predictions.csv"],
-                                                            problem), section.figure_dpi)}
+                                                            problem), figure_dpi)}
     captions = {"pareto_front.png": "The predicted front, the verified front (every design the run simulated on the "
                                     "full model, non-dominated and feasible), the problem's known front when it has "
                                     "one, the baseline and the recommendation.",
@@ -159,4 +161,4 @@ def run(inputs, section, problem, manifest):
     documents["report.md"] = documents["report.md"].rstrip("\n") + "\n"
     frames = {"timings.csv": rt.timings_table(manifest), "verified_front.csv": verified,
               "hypervolume.csv": pd.DataFrame([{k: v for k, v in hv.items() if k != "reference_point"}])}
-    return {"report": {**images, **documents, **frames}}
+    return {**images, **documents, **frames}
