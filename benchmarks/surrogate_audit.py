@@ -3,7 +3,7 @@
 A thin wrapper over the pipeline's ``audit`` stage (:mod:`pipeline.stages.audit`;
 ``make audit CONFIG=...`` or ``isu audit --config ...`` do the same): runs it
 on the config (resumable; skipped when its outputs are current) and prints the
-comparison the report shows (:func:`pipeline.report.audit.comparison`)
+comparison the report shows (:func:`pipeline.problems.isu.report.audit.comparison`)
 against a finished run of the surrogate pipeline in the same run folder
 (``make all CONFIG=...`` first).
 
@@ -30,7 +30,7 @@ def main():
     from pipeline.config import ConfigError, load_config
     from pipeline.runner import run_stage
     from pipeline.stages import StageError
-    from pipeline.report.audit import comparison
+    from pipeline.problems.isu.report.audit import comparison
 
     sets = [f"audit.{key}={value}" for key, value in (("pop_size", args.pop), ("n_gen", args.gen),
                                                         ("n_jobs", args.jobs)) if value is not None]

@@ -43,8 +43,9 @@ def code_digest(stage: str, problem: str = DEFAULT_PROBLEM) -> str:
     """Hash of the package sources the outputs of ``stage`` depend on (:func:`pipeline.graph.code_globs`;
     ``@code`` is the problem's own, its class's ``CODE``)."""
     root = Path(__file__).parent
-    own = problem_class(problem).CODE
-    globs = [g for pattern in graph.code_globs(stage) for g in (own if pattern == "@code" else (pattern,))]
+    cls = problem_class(problem)
+    own = {"@code": cls.CODE, "@report": getattr(cls, "REPORT_CODE", ())}
+    globs = [g for pattern in graph.code_globs(stage) for g in own.get(pattern, (pattern,))]
     paths = {p for pattern in globs for p in root.glob(pattern) if p.is_file() and "__pycache__" not in p.parts}
     h = hashlib.sha256()
     for path in sorted(paths):

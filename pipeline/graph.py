@@ -69,8 +69,9 @@ class Node:
         ``LINEAGE``). Its lineage is these and the params of every upstream node.
     code : tuple of str
         Source globs relative to ``pipeline/``, or ``"@code"``, the problem's
-        own (its class's ``CODE``); its code digest covers these and the code
-        of every upstream node.
+        own (its class's ``CODE``), or ``"@report"``, its report's (its class's
+        ``REPORT_CODE``, none by default); its code digest covers these and the
+        code of every upstream node.
     section : str or None
         Config section passed to the function (None: the node's name).
     on_demand : bool
@@ -135,12 +136,12 @@ _NODES: tuple[Node, ...] = (  # in reading order; GRAPH is their run order
          params=("sensitivity",), code=("stages/sensitivity.py",)),
     Node("verify", "pipeline.stages.verify:run",
          inputs=("pareto.csv", "optimum.json"), outputs=("verification.csv", "verification_conditions.csv"),
-         params=("verify",), code=("stages/verify.py", "moo/*.py", "study_tables.py")),
+         params=("verify",), code=("stages/verify.py", "moo/*.py", "evaluation.py")),
     Node("trajectories", "pipeline.stages.trajectories:run",  # the baseline's runs, the chosen optimum's basins
          inputs=("optimum.json",),
          outputs=("trajectories.parquet", "static_curves.parquet", "trajectories.json", "basins.parquet"),
          params=("@model", "@figures"),  # Fig. 12 and the basins run at the study amplitude
-         code=("stages/trajectories.py", "paper.py", "jsonable.py", _MODEL_CODE), section="trajectories"),
+         code=("stages/trajectories.py", "jsonable.py", _MODEL_CODE), section="trajectories"),
     Node("audit", "pipeline.stages.audit:run",  # NSGA-II on the full model: thousands of designs, on demand
          inputs=(), outputs=("audit_front.csv", "audit.json"),
          params=("@model", "@space", "audit.pop_size", "audit.n_gen", "audit.seed",
@@ -154,7 +155,7 @@ _NODES: tuple[Node, ...] = (  # in reading order; GRAPH is their run order
                  "verification_conditions.csv", "trajectories.parquet", "static_curves.parquet",
                  "trajectories.json", "basins.parquet"),
          outputs=("report",), params=("report",),
-         code=("stages/report.py", "report/*.py", "moo/*.py", *_SEAM_CODE, _MODEL_CODE, "templates/*"),
+         code=("stages/report.py", "report/*.py", "moo/*.py", *_SEAM_CODE, _MODEL_CODE, "@report", "templates/*"),
          resources=("manifest",), optional=("infill.parquet", "audit_front.csv", "audit.json")),
 )
 

@@ -1,21 +1,12 @@
-"""The report of a run: figures, tables, the comparison with the paper and the Markdown / HTML documents.
+"""The report of a run: what every report shares (:mod:`.common`, :mod:`.format`) and the report of any
+problem from the protocol alone (:mod:`.generic`).
 
-It reads the run's artifacts (as the report stage passes them in) and
-renders; it runs no model and imports no stage module. :func:`build_report`
-is what the report stage (:mod:`pipeline.stages.report`) calls.
-
-Modules: :mod:`.build` (the report's figures and tables, assembled),
-:mod:`.render` (captions, the templates' context, Jinja2), :mod:`.tables`
-(the tables), :mod:`.figures` (Figs. 13-15 and the fronts),
-:mod:`.model_figures` (the baseline's Figs. 7-12 and the basins),
-:mod:`.compare` (ours against the paper), :mod:`.audit` (the verified front
-against the audit's), :mod:`.format` (number formats and table views);
-:mod:`.generic`: the report of any other problem, from the protocol alone.
+A problem with a report of its own gives it as ``build_report(inputs, manifest, figure_dpi)`` (the paper's
+study: :mod:`pipeline.problems.isu.report`: its Figs. 7-15, Tables 1-2 and every number the paper reports
+against ours); the report stage (:mod:`pipeline.stages.report`) calls that, else
+:func:`build_generic_report`. A report reads the run's artifacts and renders; it runs no model and imports
+no stage module.
 """
-from .build import build_report
 from .generic import build_generic_report
 
-#: The report a problem gets by its ``report_kind`` (default ``generic``: what the protocol alone gives).
-BUILDERS = {"isu": build_report, "generic": build_generic_report}
-
-__all__ = ["BUILDERS", "build_report", "build_generic_report"]
+__all__ = ["build_generic_report"]

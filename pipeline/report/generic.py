@@ -22,7 +22,7 @@ from ..moo import verified_front
 from ..moo.designs import design_columns, pipeline_designs
 from ..moo.hypervolume import hypervolume, reference_from
 from ..problem import objective_names
-from . import tables as rt
+from .common import environment, figure_png, timings_table
 from .format import seconds, sig, table_view
 
 
@@ -110,7 +110,7 @@ def tables(inputs, manifest, problem):
                    "hypervolume", "status"]] if len(hist) else None
     six = sig(6)
     return {
-        "timings": table_view(rt.timings_table(manifest), "Timings", {"wall time [s]": seconds}),
+        "timings": table_view(timings_table(manifest), "Timings", {"wall time [s]": seconds}),
         "validation": table_view(vt, "Validation of the metamodel candidates (test: held-out designs; cv: "
                                      "cross-validation)", {"r2": sig(5), "fit_time_s": sig(3)}),
         "sobol": table_view(st, "Sobol indices on the final metamodels", {c: sig(3) for c in st.columns[2:7]}),
@@ -123,10 +123,7 @@ def tables(inputs, manifest, problem):
 
 def build_generic_report(inputs, manifest, problem, figure_dpi):
     """The report of any problem from the protocol alone (same inputs and outputs as
-    :func:`pipeline.report.build_report`, the paper's ISU report)."""
-    from .build import figure_png
-    from .render import environment
-
+    :func:`pipeline.problems.isu.report.build_report`, the paper's ISU report)."""
     cfg = problem.config
     verified = verified_designs(inputs, problem)
     hv = fronts(inputs, problem, verified)
@@ -159,6 +156,6 @@ def build_generic_report(inputs, manifest, problem, figure_dpi):
         env = environment(html=html)
         documents[name] = env.get_template(f"report_generic.{name.split('.')[1]}.j2").render(context)
     documents["report.md"] = documents["report.md"].rstrip("\n") + "\n"
-    frames = {"timings.csv": rt.timings_table(manifest), "verified_front.csv": verified,
+    frames = {"timings.csv": timings_table(manifest), "verified_front.csv": verified,
               "hypervolume.csv": pd.DataFrame([{k: v for k, v in hv.items() if k != "reference_point"}])}
     return {**images, **documents, **frames}

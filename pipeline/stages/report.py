@@ -8,7 +8,7 @@ renders; it runs no model. The runner reads the inputs and writes the
 """
 from __future__ import annotations
 
-from ..report import BUILDERS
+from ..report import build_generic_report
 
 
 def run(inputs, section, problem, manifest):
@@ -20,12 +20,12 @@ def run(inputs, section, problem, manifest):
         The run's artifacts by file name (the report node's inputs in
         :mod:`pipeline.graph`, the optional ``infill.parquet``,
         ``audit_front.csv`` and ``audit.json`` when current); see
-        :func:`pipeline.report.build_report`.
+        :func:`pipeline.problems.isu.report.build_report`.
     section : ReportSection
         ``figure_dpi``.
     problem : Problem
-        Its ``report_kind`` picks the report (:data:`pipeline.report.BUILDERS`: the paper's ISU report, or the
-        generic one); ``config`` the whole effective config.
+        Its own ``build_report`` when it has one (the paper's study), else the generic report;
+        ``config`` the whole effective config.
     manifest : dict
         The run's manifest (``timings`` per stage [s], ``versions``, ...).
 
@@ -34,5 +34,7 @@ def run(inputs, section, problem, manifest):
     dict
         ``{"report": {file name: bytes (PNG) | str (Markdown, HTML) | DataFrame (CSV)}}``.
     """
-    build = BUILDERS[getattr(problem, "report_kind", "generic")]
-    return {"report": build(inputs, manifest, problem, section.figure_dpi)}
+    own = getattr(problem, "build_report", None)
+    if own is not None:
+        return {"report": own(inputs, manifest, section.figure_dpi)}
+    return {"report": build_generic_report(inputs, manifest, problem, section.figure_dpi)}

@@ -183,7 +183,7 @@ def a020_simulations(tmp_path_factory):
 
 def test_failure_table_has_one_row_per_cause(a020_simulations):
     from pipeline.model.ride import STATUS_MESSAGES
-    from pipeline.report.tables import failures_by_cause
+    from pipeline.problems.isu.report.tables import failures_by_cause
 
     sims = a020_simulations
     failed = sims[sims["status"] != "ok"]
@@ -207,7 +207,7 @@ def test_failure_table_has_one_row_per_cause(a020_simulations):
 
 def test_html_escapes_what_it_shows():
     from pipeline.report.format import table_view
-    from pipeline.report.render import environment
+    from pipeline.report.common import environment
 
     view = table_view(pd.DataFrame({"a <b>": ["x & <i>y</i>"]}), caption="<script>")
     page = environment(html=True).get_template("blocks.html.j2").module.table(view)

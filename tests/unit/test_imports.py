@@ -82,13 +82,18 @@ def test_the_allowlist_holds_only_imports_that_remain():
     assert not stale, f"these imports are gone: remove them from ALLOWED: {stale}"
 
 
-@pytest.mark.parametrize("path", sorted(REPORT.glob("*.py")), ids=lambda p: p.name)
-def test_the_report_package_imports_no_stage(path):
-    targets = imported_modules(path.read_text(), f"pipeline.report.{path.stem}")
+REPORTS = [*sorted(REPORT.glob("*.py")), *sorted((PIPELINE / "problems" / "isu" / "report").glob("*.py"))]
+
+
+@pytest.mark.parametrize("path", REPORTS, ids=lambda p: p.relative_to(PIPELINE).as_posix())
+def test_the_report_packages_import_no_stage(path):
+    module = ".".join(("pipeline", *path.relative_to(PIPELINE).with_suffix("").parts))
+    targets = imported_modules(path.read_text(), module)
     wrong = sorted(t for t in targets if t == "pipeline.stages" or t.startswith("pipeline.stages."))
-    assert not wrong, f"pipeline/report/{path.name} imports {wrong}: the report reads artifacts, not stages"
+    assert not wrong, f"{module} imports {wrong}: the report reads artifacts, not stages"
 
 
 def test_the_report_stage_is_one_thin_module():
     assert not list(STAGES.glob("report_*.py")), "the report's modules live in pipeline/report/"
     assert "pipeline.report" in imported_modules((STAGES / "report.py").read_text(), "pipeline.stages.report")
+    assert len((STAGES / "report.py").read_text().splitlines()) < 60

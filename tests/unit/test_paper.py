@@ -1,4 +1,4 @@
-"""The paper's numbers live in one module (pipeline/paper.py): they match the spec's list of them
+"""The paper's numbers live in one module (pipeline/problems/isu/paper.py): they match the spec's list of them
 (docs/MODEL.md section 8), the derived values match hand calculations, the report's comparison has
 a row for each, and no report module or template types one of them again."""
 import re
@@ -7,11 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline import paper
+from pipeline.problems.isu import paper
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL_MD = ROOT / "docs" / "MODEL.md"
 REPORT_SOURCES = [ROOT / "pipeline" / "stages" / "report.py", *(ROOT / "pipeline" / "report").glob("*.py"),
+                  *(ROOT / "pipeline" / "problems" / "isu" / "report").glob("*.py"),
                   *(ROOT / "pipeline" / "templates").glob("*")]
 UNITS = {"m/s^2", "N", "m", "-", "%", "degC", "Hz"}
 
@@ -82,7 +83,7 @@ def test_shares_add_up_to_100_percent():
 
 
 def test_the_comparison_has_a_row_for_every_number():
-    from pipeline.report.compare import ROWS
+    from pipeline.problems.isu.report.compare import ROWS
 
     rows = [r.paper.value if isinstance(r.paper, paper.Reported) else r.paper for r in ROWS]
     scaled = [v * r.scale for v, r in zip(rows, ROWS)]
@@ -94,7 +95,7 @@ def test_the_comparison_has_a_row_for_every_number():
 
 @pytest.mark.parametrize("path", REPORT_SOURCES, ids=lambda p: p.name)
 def test_the_report_types_no_paper_number(path):
-    """Prose, captions and figures format the paper's numbers from pipeline/paper.py."""
+    """Prose, captions and figures format the paper's numbers from pipeline/problems/isu/paper.py."""
     text = path.read_text(encoding="utf-8")
     percent = [r.value for r in _all_reported() if r.unit == "%"]
     percent += [v for shares in paper.SOBOL_SHARES.values() for v in shares.values()]

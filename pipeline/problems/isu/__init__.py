@@ -64,14 +64,15 @@ class IsuSine:
     LINEAGE = {"@space": ("design_space", "model.parameters"), "@model": ("model", "study"),
                "@figures": ("trajectories",)}
     #: The problem's own sources (relative to ``pipeline/``), in every simulating stage's code digest.
-    CODE = ("model/**/*.py", "problems/isu/*.py", "paper.py")
+    CODE = ("model/**/*.py", "problems/isu/*.py")
+    #: Its report's sources (the report stage's code digest: ``@report`` in the graph).
+    REPORT_CODE = ("problems/isu/report/*.py",)
     RESPONSE_NAMES = tuple(r.name for r in RESPONSES)
     OBJECTIVE_NAMES = tuple(o.name for o in OBJECTIVES)
     #: The regime labels of the responses table: per condition (``stop_<label>``) and per design.
     regime_prefix = "stop_"
     regime_column = "stop_contact"
     regime_word = "stop"
-    report_kind = "isu"  # the paper's report (pipeline.report.build_report)
     #: The verify stage's columns beyond the responses: both readings' objectives (MODEL.md 7).
     verify_columns = (*READING_COLUMNS, "worst_differs")
 
@@ -113,6 +114,12 @@ class IsuSine:
         if quantity is None:
             return None
         return Composition(response, quantity + "_", StudyFormula(response, quantity, self.study))
+
+    def build_report(self, inputs, manifest, figure_dpi):
+        """The paper's report of a run (:func:`pipeline.problems.isu.report.build_report`)."""
+        from .report import build_report
+
+        return build_report(inputs, manifest, self, figure_dpi)
 
     def figure_runs(self, inputs, section):
         """The trajectories stage's runs (:func:`pipeline.problems.isu.trajectories.figure_runs`)."""

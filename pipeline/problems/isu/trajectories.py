@@ -7,7 +7,7 @@ read and render. Two runs of the full model per temperature:
 - ``sweep``: the sinusoid of Figs. 10-11 (the section's ``amplitude_m`` and
   ``frequency_Hz``, the paper's 0.2 m and 3 Hz);
 - ``study``: Fig. 12, the study amplitude at the paper's 3 Hz
-  (:data:`pipeline.paper.SINUSOID_FREQUENCY`).
+  (:data:`pipeline.problems.isu.paper.SINUSOID_FREQUENCY`).
 
 Outputs (long format, one table per kind):
 
@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ... import paper
+from . import paper
 from ...errors import StageError
 from ...jsonable import jsonable
 from ...model.characteristics import static_curves

@@ -1,6 +1,6 @@
 """The comparison of this run with every number the paper reports (``MODEL.md`` section 8).
 
-A declarative list of :class:`Row` over :mod:`pipeline.paper`: per row the
+A declarative list of :class:`Row` over :mod:`pipeline.problems.isu.paper`: per row the
 quantity, the paper's value, how ours is read from the run, and the reason
 text when the two differ. :func:`comparison_table` evaluates the list; a row
 whose value of ours is within the tolerance reads "agrees ...".
@@ -15,10 +15,10 @@ import numpy as np
 import pandas as pd
 
 from .. import paper
-from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES
-from ..model.study import crank_length_of
+from ....model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES
+from ....model.study import crank_length_of
 from .model_figures import KN, stop_note
-from .format import finite, fmt
+from ....report.format import finite, fmt
 from .tables import conditions_note, objective, role, selected_note, selected_test_row, stop_contacts
 
 AGREE_RTOL = 0.01  # |ours - paper| / |paper| below this reads "agrees"

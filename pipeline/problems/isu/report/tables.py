@@ -5,10 +5,9 @@ import numpy as np
 import pandas as pd
 
 from .. import paper
-from ..graph import stage_names
-from ..model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES
-from ..model.ride import STATUS_MESSAGES
-from ..model.study import OBJECTIVES, crank_length_of
+from ....model.parameters import BASELINE_DESIGN, DESIGN_VARIABLES
+from ....model.ride import STATUS_MESSAGES
+from ....model.study import OBJECTIVES, crank_length_of
 
 ROLES = ("optimum", "baseline", "paper_optimum")  # the verified designs other than the front
 VARIABLE_UNITS = {"L1": "m", "L3": "m", "Dz": "m", "Dd": "m", "n": "-", "L2": "m"}
@@ -25,16 +24,6 @@ def role(verification, name):
     """The verification row of a role ("optimum", "baseline", "paper_optimum"), or None."""
     r = verification[verification["role"] == name]
     return r.iloc[0] if len(r) else None
-
-
-def timings_table(manifest):
-    """Wall time per recorded stage, in the graph's order, and their total."""
-    t = manifest.get("timings", {})
-    order = list(stage_names())
-    names = [s for s in order if s in t] + [s for s in t if s not in order]
-    rows = [{"stage": s, "wall time [s]": float(t[s])} for s in names]
-    rows.append({"stage": "total (recorded stages)", "wall time [s]": float(sum(t[s] for s in names))})
-    return pd.DataFrame(rows)
 
 
 def reason_text(code, reason):

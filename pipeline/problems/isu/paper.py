@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .model.parameters import PAPER_OPTIMUM_DESIGN  # Table 1
+from ...model.parameters import PAPER_OPTIMUM_DESIGN  # Table 1
 
 CITATION = ("Sun, D.; Chang, M.; Kim, J. Robust Bi-Objective Optimization and Dynamic Modeling of Hydropneumatic "
             "Suspension Unit Considering Real Gas Effects. Appl. Sci. 2025, 15, 6789.")

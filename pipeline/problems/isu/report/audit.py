@@ -13,11 +13,11 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from .. import graph
-from ..model.parameters import DESIGN_VARIABLES
-from ..model.study import DESIGN_COLUMNS, OBJECTIVES
-from ..moo import compare_fronts, pipeline_cost, pipeline_designs, verified_front
-from .format import sig, table_view
+from .... import graph
+from ....model.parameters import DESIGN_VARIABLES
+from ....model.study import DESIGN_COLUMNS, OBJECTIVES
+from ....moo import compare_fronts, pipeline_cost, pipeline_designs, verified_front
+from ....report.format import sig, table_view
 from .tables import objective, role
 
 OBJ = tuple(o.name for o in OBJECTIVES)

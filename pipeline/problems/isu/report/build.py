@@ -2,26 +2,26 @@
 
 Reproduces the paper's Figs. 7-15 and Tables 1-2 from the run's artifacts
 (the baseline's trajectories come from the ``trajectories`` stage) and
-compares every number the paper reports (:mod:`pipeline.paper`) with ours,
+compares every number the paper reports (:mod:`pipeline.problems.isu.paper`) with ours,
 with a one-line reason where they differ. The report reads and renders; it
 runs no model. The documents are rendered by :mod:`.render`.
 """
 from __future__ import annotations
 
-import io
 
 import pandas as pd
 
-from ..model.parameters import DESIGN_VARIABLES
-from ..model.study import DESIGN_COLUMNS
-from ..moo import pipeline_designs, verified_front
-from ..problems.isu.trajectories import as_runs
+from ....model.parameters import DESIGN_VARIABLES
+from ....model.study import DESIGN_COLUMNS
+from ....moo import pipeline_designs, verified_front
+from ..trajectories import as_runs
 from . import audit as ra
 from . import figures as sf
 from . import model_figures as mf
 from . import tables as rt
 from .compare import comparison_display, comparison_table
-from .format import pct, seconds, sig, table_view
+from ....report.format import pct, seconds, sig, table_view
+from ....report.common import figure_png, timings_table
 from .render import document, render
 
 
@@ -51,13 +51,6 @@ def draw_figures(inputs, runs, ctx):
     }
 
 
-def figure_png(fig, dpi):
-    """PNG bytes of a figure."""
-    buf = io.BytesIO()
-    fig.savefig(buf, dpi=dpi, format="png", bbox_inches="tight")
-    return buf.getvalue()
-
-
 def _decision_view(optimum):
     """The recommendation's decision set as a table (None without one)."""
     rec = optimum.get("recommendation") or {}
@@ -75,7 +68,7 @@ def _decision_view(optimum):
 def run_tables(inputs, manifest, ctx, comparison):
     """The report's tables, formatted for the templates: key -> :class:`TableView`; and the CSV frames."""
     validation, sobol, ver = inputs["validation.csv"], inputs["sobol.csv"], inputs["verification.csv"]
-    timings = rt.timings_table(manifest)
+    timings = timings_table(manifest)
     t1, t2 = rt.optimum_table(inputs["optimum.json"], ctx.params), rt.verification_table(ver)
     by_cause = rt.failures_by_cause(inputs["simulations.parquet"])
     vt = validation[["response", "model", "split", "r2", "rmse", "fit_time_s", "n_train", "n_eval", "selected"]]

@@ -9,15 +9,12 @@ base64 PNG data URIs, the CSS is inline, nothing is loaded from elsewhere.
 from __future__ import annotations
 
 import base64
-import re
 
 import yaml
-from jinja2 import Environment, PackageLoader, StrictUndefined
-from markupsafe import Markup
 
 from .. import paper
 from . import tables as rt
-from .format import fmt, md_cell, pct
+from ....report.common import environment
 
 FIGURE_CAPTIONS = {
     "fig07_gas_pressure.png": "Paper Fig. 7. Gas pressure of the baseline against wheel travel for the ideal gas "
@@ -56,7 +53,6 @@ FIGURE_CAPTIONS = {
 }
 MODEL_FIGURES = ("fig07_gas_pressure.png", "fig08_wheel_force.png", "fig10_damping_force.png",
                  "fig11_side_force.png", "fig12_acceleration.png")
-SPACES = re.compile(r"\s+")
 
 
 
@@ -109,20 +105,6 @@ def document(inputs, manifest, ctx, runs, tables, images):
                   "n_feasible": int(front["feasible"].astype(bool).sum())} if len(front) else None,
     }
 
-
-
-def _squash(text):
-    """One line: runs of white space (the template's line breaks) to one space."""
-    out = SPACES.sub(" ", str(text)).strip()
-    return Markup(out) if isinstance(text, Markup) else out
-
-
-def environment(html: bool) -> Environment:
-    """The Jinja2 environment of the templates; autoescaping on for HTML."""
-    env = Environment(loader=PackageLoader("pipeline", "templates"), autoescape=html, trim_blocks=True,
-                      lstrip_blocks=True, keep_trailing_newline=True, undefined=StrictUndefined)
-    env.filters.update(fmt=fmt, pct=pct, md_cell=md_cell, squash=_squash, g=lambda v: f"{v:g}")
-    return env
 
 
 def render(context):

@@ -3,7 +3,7 @@
 Every function returns a :class:`matplotlib.figure.Figure` built without
 pyplot's global state (so nothing needs closing and no display is touched);
 the report stage saves it as PNG. Figure numbers are the paper's. Where the
-paper reports a number (:mod:`pipeline.paper`), the figure shows it next to
+paper reports a number (:mod:`pipeline.problems.isu.paper`), the figure shows it next to
 ours. The baseline's figures (7-12) are in :mod:`.model_figures`.
 """
 from __future__ import annotations
@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .. import paper
-from ..model.parameters import DESIGN_VARIABLES
+from ....model.parameters import DESIGN_VARIABLES
 from .tables import OBJECTIVES, objective, role
 
 VARIABLE_LABELS = {"L1": "L1 [m]", "L3": "L3 [m]", "Dz": "Dz [mm]", "Dd": "Dd [mm]", "n": "n [-]", "L2": "L2 [m]"}

@@ -4,7 +4,7 @@ Every function returns a :class:`matplotlib.figure.Figure` built without
 pyplot's global state (so nothing needs closing and no display is touched).
 They take the curves and trajectories of the ``trajectories`` stage, as
 :func:`pipeline.problems.isu.trajectories.as_runs` returns them, and draw the
-paper's numbers (:mod:`pipeline.paper`) next to ours.
+paper's numbers (:mod:`pipeline.problems.isu.paper`) next to ours.
 """
 from __future__ import annotations
 
