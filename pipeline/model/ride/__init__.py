@@ -14,8 +14,10 @@ Modules, one per concept:
   per-period statistics (``S_*``);
 - :mod:`.forces`: the compiled force law :func:`isu_forces` and its
   integrator :data:`ISU`;
-- :mod:`.integrator`: :class:`Integrator`, compiled RK4 stepping around any
-  force law;
+- :mod:`.integrator`: :class:`Integrator`, the compiled RK4 period driver
+  and trajectory recorder around any force law;
+- :mod:`.stepping`: the RK4 step, its substeps at the law's kinks and the
+  running statistics of a period;
 - :mod:`.results`: :class:`RideSettings`, :class:`RideResult`, the status
   codes (:class:`Status`) and their messages;
 - :mod:`.cases`: :func:`build_cases` packs designs and conditions into

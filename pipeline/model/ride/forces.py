@@ -118,7 +118,7 @@ def isu_law(sn, cs, xs, vs, p, tables):
         regime is the piece of the law the state is on: minus the piece of
         the stop law on a stop (:func:`~pipeline.model.linkage.stop_regime`),
         else the damper's stroke (its orifice law changes coefficient), and
-        stiff the substeps that piece needs (:mod:`.integrator`).
+        stiff the substeps that piece needs (:mod:`.stepping`).
     """
     amp = p[C_AMP]
     q = amp * sn
@@ -145,7 +145,7 @@ def isu_law(sn, cs, xs, vs, p, tables):
     F_w = F_P * g_w  # Eqs. 30, 33
     if p[C_LRE] <= w <= p[C_LJA]:  # between the stops the stop law is zero: not evaluated (half the law's cost)
         acc = F_w * p[C_IMS] - p[C_G]  # Eq. 35
-        # The piece of the law and the substeps it needs (integrator): between the stops the damper's stroke ...
+        # The piece of the law and the substeps it needs (stepping): between the stops the damper's stroke ...
         return acc, F_cs, w, F_k, F_c, G, 0.0, OK, (STROKE_COMPRESSION if wd > 0.0 else STROKE_REBOUND), SMOOTH
     F_stop = _linkage.stop_force(w, wd, p[C_LJA], p[C_LRE], p[C_KSTOP], p[C_CSTOP], p[C_DSTOP])  # MODEL.md 6
     acc = (F_w + F_stop) * p[C_IMS] - p[C_G]  # Eq. 35

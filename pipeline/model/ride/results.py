@@ -113,7 +113,7 @@ class RideSettings:
         Periods integrated before any convergence check.
     contact_step : float
         Largest substep [s] of an RK4 step that touches a stop's damping ramp
-        or straddles a stop's contact (:mod:`.integrator`); a value of at
+        or straddles a stop's contact (:mod:`.stepping`); a value of at
         least the step turns this refinement off.
     stiff_step : float
         Largest substep [s] of an RK4 step that touches a stop past its ramp

@@ -20,12 +20,12 @@ law). A step that touches a stop's damping ramp or straddles a stop's contact
 is redone in its m sampling intervals (at most 0.5 ms, the substep the
 sinusoid study measured as accurate there, RideSettings.contact_step), whose
 ends give the samples; an interval whose trial stages leave the model's reach
-is redone in :data:`~..ride.integrator.SUBSTEPS` substeps, and the run fails
+is redone in :data:`~..ride.stepping.SUBSTEPS` substeps, and the run fails
 (status code of :mod:`..ride.results`) only when the trajectory itself, or a
 substep's trial stage, leaves it (section 6).
 
 Over the window (figures :data:`FIGURES`): the integral of x_s''^2 by the
-RK4 weights of each step's stages (as in :mod:`..ride.integrator`), the Wk-
+RK4 weights of each step's stages (as in :mod:`..ride.stepping`), the Wk-
 weighted acceleration a_w at every sample (the filter runs from t = 0), its
 square and fourth power, the peak of |x_s''| over the samples and of |F_cs|
 over the steps' ends, each refined between equally spaced neighbours, the
@@ -45,8 +45,8 @@ import numpy as np
 from .. import linkage as _linkage
 from ..ride import forces as _forces
 from ..ride.columns import C_LJA, C_LRE
-from ..ride.integrator import (F_ACC, F_CODE, F_REGIME, F_SIDE, F_STIFF, F_W, FINE, SUBSTEPS, _across_pieces, _compile,
-                               _refined_peak, _source_hash)
+from ..ride.integrator import _compile, _source_hash
+from ..ride.stepping import F_ACC, F_CODE, F_REGIME, F_SIDE, F_STIFF, F_W, FINE, SUBSTEPS, _across_pieces, _refined_peak
 from ..ride.results import OK
 from . import road as _road
 from . import weighting as _weighting
@@ -82,7 +82,7 @@ def _road_rk4(xs, vs, t, dt, f0, road, inv_dx, dx, v, p, tables):
     the reach; sq the step's integral of x_s''^2 by the RK4 weights; f1 the
     forces at the step's end (its code != OK when the end state is out of the
     reach); fine when a stage touched a stop's damping ramp or the step
-    straddled a stop's contact (:func:`~..ride.integrator._across_pieces`).
+    straddled a stop's contact (:func:`~..ride.stepping._across_pieces`).
     """
     a1 = f0[F_ACC]
     h2 = 0.5 * dt
@@ -325,4 +325,4 @@ class TerrainIntegrator:
 
 
 #: The terrain kernels of the ISU model.
-ISU_TERRAIN = TerrainIntegrator(_forces.isu_law, sources=_forces.SOURCES + (inspect.getmodule(_compile),))
+ISU_TERRAIN = TerrainIntegrator(_forces.isu_law, sources=_forces.SOURCES + (inspect.getmodule(_across_pieces),))
