@@ -68,7 +68,7 @@ FIGURES = (
 N_FIG = len(FIGURES)
 G_MEANSQ, G_AW2, G_VDV4, G_PEAK, G_SIDE, G_WMIN, G_WMAX, G_PEN, G_ONSTOP = range(N_FIG)
 #: The templates numba inlines into their callers (the substeps stay a call).
-INLINED = ("_road_rk4", "_road_step", "_start")
+INLINED = ("_road_rk4", "_road_step", "_start", "_road_run")
 # Trajectory columns (:meth:`TerrainIntegrator.trajectory`): t, x_s, x_s', w, x_s'', F_cs, a_w.
 TRAJECTORY_COLUMNS = ("t", "xs", "vs", "w", "acc", "side_force", "weighted_acc")
 
@@ -212,57 +212,59 @@ def _run(P, tables, roads, road_of, speed, dx, dt, m, n_settle, n_window, sos, l
     for i in range(P.shape[0]):
         if status[i] != OK:
             continue
-        p = P[i]
-        road = roads[road_of[i]]
-        v = speed[i]
-        xs, vs, f = _start(p, tables, road, inv_dx, dx, v, level)  # noqa: F821
-        if f[F_CODE] != OK:
-            status[i] = f[F_CODE]
-            continue
-        zi[:, :] = 0.0
-        sos_sample(sos, zi, f[F_ACC])
-        sq = aw2 = aw4 = 0.0
-        peak = side = a1 = c1 = 0.0
-        a2 = c2 = -1.0
-        wmin, wmax = np.inf, -np.inf
-        onstop = 0
-        for k in range(n_settle + n_window):
-            xs, vs, code, q, f = _road_step(xs, vs, k * dt, dt, m, f, road, inv_dx, dx, v, p, tables, u)  # noqa: F821
-            if code != OK:
-                status[i] = code
-                break
-            win = k >= n_settle
+        status[i] = _road_run(P[i], tables, roads[road_of[i]], inv_dx, dx, speed[i], dt, m, n_settle, n_window,  # noqa: F821
+                              sos, level, zi, u, fig[i])
+
+
+def _road_run(p, tables, road, inv_dx, dx, v, dt, m, n_settle, n_window, sos, level, zi, u, fig):
+    """One row of :func:`_run` (parameter row p on the road table ``road`` at speed v): its status code, and
+    when OK the window's figures in ``fig`` (shape (N_FIG,)); ``zi`` and ``u`` are the filter's state and
+    the step's samples, work arrays of the caller's."""
+    xs, vs, f = _start(p, tables, road, inv_dx, dx, v, level)  # noqa: F821
+    if f[F_CODE] != OK:
+        return f[F_CODE]
+    zi[:, :] = 0.0
+    sos_sample(sos, zi, f[F_ACC])
+    sq = aw2 = aw4 = 0.0
+    peak = side = a1 = c1 = 0.0
+    a2 = c2 = -1.0
+    wmin, wmax = np.inf, -np.inf
+    onstop = 0
+    for k in range(n_settle + n_window):
+        xs, vs, code, q, f = _road_step(xs, vs, k * dt, dt, m, f, road, inv_dx, dx, v, p, tables, u)  # noqa: F821
+        if code != OK:
+            return code
+        win = k >= n_settle
+        if win:
+            sq += q
+        for j in range(m):
+            y = sos_sample(sos, zi, u[j])
+            a = abs(u[j])
             if win:
-                sq += q
-            for j in range(m):
-                y = sos_sample(sos, zi, u[j])
-                a = abs(u[j])
-                if win:
-                    aw2 += y * y
-                    aw4 += y * y * y * y
-                    # each sample after the window's first lies between two equally spaced ones: refine its peak
-                    peak = max(peak, _refined_peak(a2, a1, a), a) if k > n_settle or j > 0 else a
-                a2, a1 = a1, a
-            if win:
-                c, w = abs(f[F_SIDE]), f[F_W]
-                side = max(side, _refined_peak(c2, c1, c), c) if k > n_settle else c
-                wmin = min(wmin, w)
-                wmax = max(wmax, w)
-                if w > p[C_LJA] or w < p[C_LRE]:
-                    onstop += 1
-            c2, c1 = c1, abs(f[F_SIDE])
-        if status[i] != OK:
-            continue
-        fig[i, G_MEANSQ] = sq / (n_window * dt)
-        fig[i, G_AW2] = aw2 / (n_window * m)
-        fig[i, G_VDV4] = aw4 * dt / m
-        fig[i, G_PEAK] = peak
-        fig[i, G_SIDE] = side
-        fig[i, G_WMIN] = wmin
-        fig[i, G_WMAX] = wmax
-        fig[i, G_PEN] = max(_linkage.stop_penetration(wmax, p[C_LJA], p[C_LRE]),
-                            _linkage.stop_penetration(wmin, p[C_LJA], p[C_LRE]))
-        fig[i, G_ONSTOP] = onstop / n_window
+                aw2 += y * y
+                aw4 += y * y * y * y
+                # each sample after the window's first lies between two equally spaced ones: refine its peak
+                peak = max(peak, _refined_peak(a2, a1, a), a) if k > n_settle or j > 0 else a
+            a2, a1 = a1, a
+        if win:
+            c, w = abs(f[F_SIDE]), f[F_W]
+            side = max(side, _refined_peak(c2, c1, c), c) if k > n_settle else c
+            wmin = min(wmin, w)
+            wmax = max(wmax, w)
+            if w > p[C_LJA] or w < p[C_LRE]:
+                onstop += 1
+        c2, c1 = c1, abs(f[F_SIDE])
+    fig[G_MEANSQ] = sq / (n_window * dt)
+    fig[G_AW2] = aw2 / (n_window * m)
+    fig[G_VDV4] = aw4 * dt / m
+    fig[G_PEAK] = peak
+    fig[G_SIDE] = side
+    fig[G_WMIN] = wmin
+    fig[G_WMAX] = wmax
+    fig[G_PEN] = max(_linkage.stop_penetration(wmax, p[C_LJA], p[C_LRE]),
+                     _linkage.stop_penetration(wmin, p[C_LJA], p[C_LRE]))
+    fig[G_ONSTOP] = onstop / n_window
+    return OK
 
 
 def _trajectory(p, tables, road, speed, dx, dt, m, n_steps, sos, level):
@@ -318,7 +320,7 @@ class TerrainIntegrator:
         tag = _source_hash(sources + (sys.modules[__name__], _road, _weighting)) if cache else "nocache"
         ns = dict(globals())
         ns["forces"] = forces
-        for name in ("_road_rk4", "_road_substeps", "_road_refined", "_road_step", "_start"):
+        for name in ("_road_rk4", "_road_substeps", "_road_refined", "_road_step", "_start", "_road_run"):
             ns[name] = _compile(globals()[name], ns, tag, cache, inline=name in INLINED)
         self.run = _compile(_run, ns, tag, cache)
         self.trajectory = _compile(_trajectory, ns, tag, cache)
