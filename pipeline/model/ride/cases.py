@@ -77,22 +77,7 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
                                                           (L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude)))
     L1, L3, Dz, Dd, n, T_C, f, A = (a.ravel() for a in (L1, L3, Dz, Dd, n, T_C, f, A))
     m = L1.size
-    status = np.full(m, "ok", dtype=object)
-    message = np.full(m, "", dtype=object)
-    finite = np.isfinite(np.column_stack([L1, L3, Dz, Dd, n, f, A])).all(axis=1)
-    bad_dims = ~(finite & (Dz > 0) & (Dd > 0) & (n >= 1) & (L3 > 0) & (f > 0) & (A > 0))
-    geom = Geometry(np.where(finite, L1, 1.0), np.where(finite, L3, 1.0), params)  # a non-finite row fails anyway
-    too_short = ~geom.valid
-    # The n orifices and the check valve pass through the main piston: their bores must fit in its area.
-    bores = np.where(bad_dims, 0.0, 0.25 * np.pi * (n * Dz ** 2 + Dd ** 2))
-    too_wide = ~bad_dims & ~too_short & ~(bores < params.A_o)
-    status[too_short | bad_dims | too_wide] = "failed"
-    message[too_short] = (f"the arm cannot reach static and full jounce: L1 must exceed "
-                          f"max(-x_static, L_JA + x_static) = {max(-params.x_static, params.L_JA + params.x_static):.4g} m")
-    message[bad_dims & ~too_short] = "non-finite or non-positive dimension, orifice count, frequency or amplitude"
-    for k in np.flatnonzero(too_wide):
-        message[k] = (f"the orifices do not fit the piston: n pi Dz^2/4 + pi Dd^2/4 = {bores[k]:.4g} m^2 must be "
-                      f"below the piston area A_o = {params.A_o:.4g} m^2")
+    geom, bad_dims, status, message = _precheck(L1, L3, Dz, Dd, n, f, A, params)
 
     P = np.zeros((m, N_COLS))
     P[:, C_L1] = np.where(geom.valid, L1, 1.0)
@@ -130,6 +115,34 @@ def build_cases(L1, L3, Dz, Dd, n, temperature_C, frequency, amplitude, params: 
     # The linkage's part of the law depends on the design through L1 and L3 only (kinematics, gas charge).
     tables = add_linkage_tables(P, tables, (status == "ok") & law_table, np.column_stack([L1, L3, T_C]))
     return Cases(P=P, tables=tables, status=status, message=message, frequency=f, amplitude=A)
+
+
+def _precheck(L1, L3, Dz, Dd, n, f, A, params):
+    """The rows the linkage or the piston cannot represent (flat arrays): (geometry, bad_dims, status, message).
+
+    A row fails with a non-finite or non-positive dimension, orifice count,
+    frequency or amplitude (``bad_dims``), an arm too short to reach static
+    and full jounce (MODEL.md section 2; ``geometry.valid`` False), or
+    orifices and check valve whose bores do not fit in the piston's area.
+    """
+    m = L1.size
+    status = np.full(m, "ok", dtype=object)
+    message = np.full(m, "", dtype=object)
+    finite = np.isfinite(np.column_stack([L1, L3, Dz, Dd, n, f, A])).all(axis=1)
+    bad_dims = ~(finite & (Dz > 0) & (Dd > 0) & (n >= 1) & (L3 > 0) & (f > 0) & (A > 0))
+    geom = Geometry(np.where(finite, L1, 1.0), np.where(finite, L3, 1.0), params)  # a non-finite row fails anyway
+    too_short = ~geom.valid
+    # The n orifices and the check valve pass through the main piston: their bores must fit in its area.
+    bores = np.where(bad_dims, 0.0, 0.25 * np.pi * (n * Dz ** 2 + Dd ** 2))
+    too_wide = ~bad_dims & ~too_short & ~(bores < params.A_o)
+    status[too_short | bad_dims | too_wide] = "failed"
+    message[too_short] = (f"the arm cannot reach static and full jounce: L1 must exceed "
+                          f"max(-x_static, L_JA + x_static) = {max(-params.x_static, params.L_JA + params.x_static):.4g} m")
+    message[bad_dims & ~too_short] = "non-finite or non-positive dimension, orifice count, frequency or amplitude"
+    for k in np.flatnonzero(too_wide):
+        message[k] = (f"the orifices do not fit the piston: n pi Dz^2/4 + pi Dd^2/4 = {bores[k]:.4g} m^2 must be "
+                      f"below the piston area A_o = {params.A_o:.4g} m^2")
+    return geom, bad_dims, status, message
 
 
 def _fill_gas(P, T_C, eos, params):
