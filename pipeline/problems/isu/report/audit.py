@@ -15,12 +15,14 @@ from matplotlib.figure import Figure
 
 from .... import graph
 from ....model.parameters import DESIGN_VARIABLES
-from ....model.study import DESIGN_COLUMNS, OBJECTIVES
+from ....model.study import OBJECTIVES, RESPONSES
 from ....moo import compare_fronts, pipeline_cost, pipeline_designs, verified_front
 from ....report.format import sig, table_view
 from .tables import objective, role
 
 OBJ = tuple(o.name for o in OBJECTIVES)
+#: Columns of a table of the ISU's full-model designs (:func:`pipeline.moo.designs.design_columns` of the problem).
+DESIGN_COLUMNS = (*DESIGN_VARIABLES, "L2", *(r.name for r in RESPONSES), "feasible")
 SURROGATE_LABEL = "surrogate pipeline (verified front)"
 #: The stages whose wall time is the surrogate pipeline's: those the verified front depends on.
 SURROGATE_STAGES = graph.upstream("verify")

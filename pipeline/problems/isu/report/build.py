@@ -12,7 +12,6 @@ from __future__ import annotations
 import pandas as pd
 
 from ....model.parameters import DESIGN_VARIABLES
-from ....model.study import DESIGN_COLUMNS
 from ....moo import pipeline_designs, verified_front
 from ..trajectories import as_runs
 from . import audit as ra
@@ -27,7 +26,7 @@ from .render import document, render
 
 def _verified(inputs):
     """The verified front's rows (f1, f2) among every design the run simulated (samples, infill, verify)."""
-    designs = pipeline_designs(inputs["responses.parquet"], inputs["verification.csv"], DESIGN_COLUMNS,
+    designs = pipeline_designs(inputs["responses.parquet"], inputs["verification.csv"], ra.DESIGN_COLUMNS,
                                inputs.get("infill.parquet"))
     return designs.iloc[verified_front(designs, ra.OBJ, DESIGN_VARIABLES)]
 
