@@ -135,7 +135,8 @@ def simulate(samples, section, problem, store, log=None):
         what = [f"{len(ids)} {kind} {sorted(ids)}" for ids, kind in ((damaged, "unreadable"), (stale, "made from other "
                 "designs than the sample table's")) if ids]
         (log or _stderr)(f"simulate: checkpoints set aside (renamed *.damaged), computed again: {'; '.join(what)}")
-    sims = sims.sort_values(["sample_id", "condition_id", "orbit_id"], kind="stable").reset_index(drop=True)
+    keys = [c for c in ("sample_id", "condition_id", "orbit_id") if c in sims.columns]  # the details' own keys
+    sims = sims.sort_values(keys, kind="stable").reset_index(drop=True)
     resp = resp.sort_values("sample_id", kind="stable").reset_index(drop=True)
     return sims, resp
 

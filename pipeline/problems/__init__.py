@@ -15,6 +15,7 @@ import importlib
 #: Problem name -> "module:Class".
 PROBLEMS = {
     "isu-sine": "pipeline.problems.isu:IsuSine",
+    "isu-terrain": "pipeline.problems.isu.terrain:IsuTerrain",
     "knapsack-zdt": "pipeline.problems.analytic:MixedZDT",
 }
 DEFAULT_PROBLEM = "isu-sine"
