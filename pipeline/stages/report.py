@@ -260,6 +260,10 @@ def run(inputs, section, ctx, manifest):
     dict
         ``{"report": {file name: bytes (PNG) | str (Markdown, HTML) | DataFrame (CSV)}}``.
     """
+    if hasattr(ctx, "report_figures"):  # a problem with its own figures and no paper to compare (the terrain study)
+        from .report_terrain import run as run_own
+
+        return run_own(inputs, section, ctx, manifest)
     runs = as_runs(inputs["trajectories.parquet"], inputs["static_curves.parquet"], inputs["trajectories.json"])
     images = {name: figure_png(fig, section.figure_dpi) for name, fig in draw_figures(inputs, runs, ctx).items()}
     comparison = comparison_table(inputs, runs, ctx)
