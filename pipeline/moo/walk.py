@@ -1,0 +1,243 @@
+"""A compass search on the full model from the extremes of a verified front, by the hypervolume it adds.
+
+Metamodels are least trustworthy at a front's tails: a corner of the design
+space the sample hardly saw, or a regime boundary that the front runs along
+(the best designs sit just short of it, where a classifier is least sure).
+There the metamodels' picks miss, and the verified front's extremes stay short
+of the true ones. This search asks the full model directly: one walker per
+objective starts at the verified front's design with the smallest value of it
+and polls steps along the coordinates (a compass or pattern search, Kolda,
+Lewis & Torczon, SIAM Review 45, 2003, Sec. 3; step expansion on success as in
+Rosenbrock's method), each judged by the hypervolume its full-model objectives
+add to the verified front. Designs are scaled to the unit cube; an integer
+variable steps by one level with the others held.
+
+The search is a planner: :meth:`ExtremeWalk.plan` returns the next batch of
+designs, the caller evaluates them (on the full model, in parallel) and hands
+the results to :meth:`ExtremeWalk.tell`. It is deterministic: the same results
+give the same plans.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .fronts import non_dominated
+from .hypervolume import hypervolume
+from .infill import is_new
+
+#: First step of a continuous coordinate [bound-widths]; doubled after a step that added hypervolume, halved
+#: after one that did not, up to :data:`MAX_STEP`; a coordinate whose step falls below :data:`MIN_STEP` is
+#: done (three halvings: a regime boundary is located to an eighth of the first step).
+FIRST_STEP = 0.02
+MAX_STEP = 0.32
+MIN_STEP = FIRST_STEP / 8
+#: Designs each active walker plans per batch (two cores' worth for two walkers; a constant, so the plans do
+#: not depend on the number of processes).
+PER_WALKER = 2
+#: A step adds hypervolume when it adds more than this share of the front's (rounding is no gain).
+MIN_GAIN_SHARE = 1e-9
+
+
+@dataclass
+class _Direction:
+    var: int
+    sign: int
+    step: float  # bound-widths (an integer variable: one level)
+    gain: float = 0.0  # the hypervolume its last step added (> 0: a success)
+    tried: bool = False
+
+
+@dataclass
+class _Walker:
+    objective: int | None  # the objective whose extreme it starts from (None: a given start)
+    base: int  # row of the walk's table
+    directions: list = field(default_factory=list)
+    active: bool = True
+
+    def order(self, integer_step):
+        """Its directions still worth a step: the one of the largest gain (the pattern move), the untried
+        continuous ones, the other successes by gain, the failed ones by step (the largest first), and last the
+        untried integer ones (a level is a large step: it rarely lands on the front)."""
+        live = [d for d in self.directions if d.step >= MIN_STEP]
+        wins = sorted([d for d in live if d.gain > 0], key=lambda d: -d.gain)
+        failed = sorted([d for d in live if d.gain <= 0 and d.tried], key=lambda d: -d.step)
+        untried = [d for d in live if not d.tried]
+        return (wins[:1] + [d for d in untried if integer_step[d.var] == 0] + wins[1:] + failed
+                + [d for d in untried if integer_step[d.var] > 0])
+
+
+class ExtremeWalk:
+    """Walkers from the extremes of a verified front, planning steps the caller evaluates.
+
+    Parameters
+    ----------
+    U : ndarray, shape (k, d)
+        Every design evaluated so far, scaled to the unit cube.
+    F : ndarray, shape (k, n_obj)
+        Their objectives (minimised); rows not ``feasible`` count for nothing.
+    feasible : ndarray of bool, shape (k,)
+    ref : ndarray, shape (n_obj,)
+        The hypervolume's reference point.
+    integer_step : ndarray, shape (d,)
+        Per variable, 0 for a continuous one, else one level's width in the
+        unit cube (an integer variable of levels 2..5: 1/3).
+    valid : callable, optional
+        ``valid(U) -> ndarray of bool``: designs the model can represent (a
+        step to an invalid design is not planned, and counts as a failure).
+    objectives : sequence of int, optional
+        The objectives whose extremes get a walker (default: every one).
+    starts : sequence of int, optional
+        Rows of further walkers' first bases (e.g. the design a selection
+        rule chooses on the front), after the extremes' (a row that is
+        already a walker's base is skipped).
+    """
+
+    def __init__(self, U, F, feasible, ref, integer_step, valid=None, objectives=None, starts=()):
+        self.U = np.atleast_2d(np.asarray(U, float))
+        self.F = np.atleast_2d(np.asarray(F, float))
+        self.ok = np.asarray(feasible, bool) & np.all(np.isfinite(self.F), axis=1)
+        self.ref = np.asarray(ref, float)
+        self.integer_step = np.asarray(integer_step, float)
+        self.valid = valid
+        self.origin = np.full(len(self.U), -1)  # the walker that planned each row (-1: given)
+        self.walkers = []
+        front = self._front()
+        for j in range(self.F.shape[1]) if objectives is None else objectives:
+            if not len(front):
+                break
+            best = int(front[np.argmin(self.F[front, j])])
+            if best not in [w.base for w in self.walkers]:
+                self.walkers.append(_Walker(j, best, self._directions()))
+        for row in starts:
+            if int(row) not in [w.base for w in self.walkers]:
+                self.walkers.append(_Walker(None, int(row), self._directions()))
+
+    def _directions(self):
+        return [_Direction(v, s, FIRST_STEP if self.integer_step[v] == 0 else float(self.integer_step[v]))
+                for v in range(self.U.shape[1]) for s in (-1, 1)]
+
+    def _front(self):
+        rows = np.flatnonzero(self.ok & np.all(self.F < self.ref, axis=1))
+        return rows[non_dominated(self.F[rows])] if len(rows) else rows
+
+    def hypervolume(self):
+        """Of the feasible rows evaluated so far (given and planned)."""
+        return hypervolume(self.F[self.ok], self.ref)
+
+    def _step(self, w, d):
+        """The step of direction ``d`` from the walker's base, clipped to the bounds and, for a continuous
+        variable, shortened (halving, no evaluation needed) until the design is ``valid``; None when no step
+        of at least :data:`MIN_STEP` is left."""
+        base = self.U[w.base]
+        step = d.step
+        while step >= MIN_STEP or self.integer_step[d.var] > 0:
+            u = base.copy()
+            u[d.var] = np.clip(base[d.var] + d.sign * step, 0.0, 1.0)
+            moved = abs(u[d.var] - base[d.var])
+            if self.integer_step[d.var] > 0:
+                return u if moved > 0.5 * step and (self.valid is None or self.valid(u[None])[0]) else None
+            if moved < MIN_STEP:
+                return None
+            if self.valid is None or self.valid(u[None])[0]:
+                return u
+            step /= 2
+        return None
+
+    def plan(self, k):
+        """Up to ``k`` new designs, :data:`PER_WALKER` per active walker (fewer when its directions run out).
+
+        Returns
+        -------
+        U : ndarray, shape (m, d)
+        notes : list of dict
+            Per design: ``walker`` (its index), ``objective`` (the index of the
+            objective whose extreme the walker started from, None for a given
+            start), ``base`` (row of the walk's table it steps from), ``var``,
+            ``step`` (signed, in the unit cube: bound-widths).
+        """
+        U, notes = [], []
+        for i, w in enumerate(self.walkers):
+            if not w.active:
+                continue
+            mine = 0
+            for d in w.order(self.integer_step):
+                if mine == PER_WALKER or len(U) == k:
+                    break
+                u = self._step(w, d)
+                if u is None:  # at a bound, or at the edge of the designs the model can represent
+                    d.tried, d.step = True, 0.0
+                    continue
+                if not is_new(u[None], np.vstack([self.U, *U]) if U else self.U)[0]:
+                    self._failed(d)  # evaluated before: no gain to find there
+                    continue
+                d.tried = True
+                U.append(u)
+                notes.append({"walker": i, "objective": w.objective, "base": w.base, "var": d.var,
+                              "step": float(u[d.var] - self.U[w.base, d.var]), "direction": d})
+                mine += 1
+            if not mine:
+                w.active = False
+        return np.array(U).reshape(-1, self.U.shape[1]), notes
+
+    def _failed(self, d):
+        d.tried, d.gain = True, 0.0
+        d.step = d.step / 2 if self.integer_step[d.var] == 0 else 0.0  # an integer level is tried once per base
+
+    def tell(self, U, F, feasible, notes):
+        """The planned designs' objectives: each step's gain over the front before the batch, each walker to its
+        best step that added hypervolume (that direction's step doubled, the failed ones' halved).
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            The hypervolume each design adds to the front before the batch.
+        """
+        U, F = np.atleast_2d(np.asarray(U, float)), np.atleast_2d(np.asarray(F, float))
+        ok = np.asarray(feasible, bool) & np.all(np.isfinite(F), axis=1)
+        base_F = self.F[self.ok]
+        hv0 = hypervolume(base_F, self.ref)
+        gains = np.array([hypervolume(np.vstack([base_F, F[[i]]]), self.ref) - hv0 if ok[i] else 0.0
+                          for i in range(len(U))])
+        first = len(self.U)
+        self.U, self.F = np.vstack([self.U, U]), np.vstack([self.F, F])
+        self.ok = np.concatenate([self.ok, ok])
+        self.origin = np.concatenate([self.origin, [n["walker"] for n in notes]]).astype(int)
+        min_gain = MIN_GAIN_SHARE * max(hv0, 1.0)
+        for k, w in enumerate(self.walkers):
+            mine = [i for i, n in enumerate(notes) if n["walker"] == k]
+            if not mine:
+                continue
+            for i in mine:
+                d = notes[i]["direction"]
+                if gains[i] > min_gain:
+                    d.gain = float(gains[i])
+                else:
+                    self._failed(d)
+            best = max(mine, key=lambda i: gains[i])
+            if gains[best] <= min_gain:
+                self._rebase(w)
+            else:
+                w.base = first + best
+                d = notes[best]["direction"]
+                if self.integer_step[d.var] == 0:
+                    d.step = min(2 * abs(notes[best]["step"]), MAX_STEP)
+                    for e in w.directions:  # a bound or an edge of the valid designs may lie elsewhere from here
+                        if e.step == 0.0 and self.integer_step[e.var] == 0:
+                            e.step, e.tried = FIRST_STEP, False
+                else:  # a new level: its integer directions may be tried again from here
+                    for e in w.directions:
+                        if self.integer_step[e.var] > 0:
+                            e.step, e.tried, e.gain = float(self.integer_step[e.var]), False, 0.0
+                    d.gain = float(gains[best])
+        return gains
+
+    def _rebase(self, w):
+        """A walker whose base another step has dominated moves to the dominating design nearest to its base
+        (unit cube): it walks on from the front, not from behind it."""
+        f = self.F[w.base]
+        dom = np.flatnonzero(self.ok & np.all(self.F <= f, axis=1) & np.any(self.F < f, axis=1))
+        if len(dom):
+            dom = dom[np.isin(dom, self._front())] if np.any(np.isin(dom, self._front())) else dom
+            w.base = int(dom[np.argmin(np.abs(self.U[dom] - self.U[w.base]).max(axis=1))])
