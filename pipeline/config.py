@@ -332,6 +332,9 @@ class RefineSection(_Section):
     seed: int = 2025  # the perturbations that look for boundary and miss designs
     miss_designs: int = Field(2, ge=0)  # designs around a refuted proposal in the next round (of batch_size)
     final_designs: int = Field(30, ge=0)  # after the rounds, within max_designs: by hypervolume gain, then the boundary
+    # last, within max_designs (kept from final_designs): a compass search on the full model from the verified
+    # front's extremes and its knee, each step kept when it adds hypervolume (pipeline.moo.walk); 0: off
+    anchor_designs: int = Field(40, ge=0)
     # the rounds' proposals keep a predicted stop probability <= this (a margin from the regime boundary); null: none
     proposal_stop_probability: Optional[float] = Field(0.2, ge=0, le=1)
     optimism: float = Field(1.0, ge=0)  # front designs by the hypervolume gain of prediction - optimism x std

@@ -65,10 +65,23 @@ when ``max_rounds`` rounds or ``max_designs`` infill designs are spent
 
 Then the metamodels propose and the full model decides. A front check
 simulates ``verify.front_points`` points spread along the last predicted
-front (those not simulated yet: the points the verify stage checks), and the
-**recommendation** is the selection rule (``optimize.selection``) applied to
-the verified front of every design the run simulated (samples, infill, front
-check), with the **decision set**: the verified-front designs within
+front (those not simulated yet: the points the verify stage checks) with the
+``final`` designs (what is left of ``max_designs`` after the rounds, less
+``anchor_designs``, up to ``final_designs``: front designs by the final
+metamodels' hypervolume gain, then the regime boundary). Last, the
+``anchor`` designs (up to ``anchor_designs``, within ``max_designs``): a
+compass search on the full model itself (:class:`pipeline.moo.walk.
+ExtremeWalk`, :func:`walk_extremes`) from the verified front's extreme in
+each objective and from its knee (the selection rule's choice), each walker
+stepping along the coordinates (one level of an integer variable) and
+keeping a step when its full-model objectives add hypervolume to the
+verified front: the front's tails are where the metamodels are least
+trustworthy (a corner the sample hardly saw; a regime boundary the front
+runs along, where the best designs sit just short of it), so the picks by
+prediction stop short there. The **recommendation** is the selection rule
+(``optimize.selection``) applied to the verified front of every design the
+run simulated (samples, infill, front check, final and anchor designs), with
+the **decision set**: the verified-front designs within
 ``optimize.decision_share`` of the front's range of it in every objective.
 ``optimum.json`` holds the recommendation (its full-model values, the final
 metamodels' predictions at it) and, under ``proposal``, the metamodels' last
@@ -84,20 +97,21 @@ import time
 import numpy as np
 import pandas as pd
 
-from ..model.parameters import DESIGN_VARIABLES
+from ..model.parameters import DESIGN_VARIABLES, INTEGER_VARIABLES
 from ..model.study import OBJECTIVES
 from ..moo import hypervolume, reference_from, verified_front
 from ..moo.infill import zone_radius
+from ..moo.walk import ExtremeWalk
 from .fit import Metamodels, refit
-from .optimize import front_rows, optimize
-from .refine_plan import _unit, plan_final, plan_round
+from .optimize import front_rows, make_scalarization, optimize
+from .refine_plan import _unit, plan_final, plan_round, representable
 from .refine_record import _record
 from .simulate import baseline_objectives, simulate
 
 #: Designs per worker call of the round's simulations (a round is small: one or two designs per call).
 INFILL_CHUNK = 2
 #: Why a design was added (``infill.parquet`` ``reason``), in the order a round plans them.
-REASONS = ("proposal", "miss", "boundary", "front", "front_check", "final")
+REASONS = ("proposal", "miss", "boundary", "front", "front_check", "final", "anchor")
 
 OBJ = tuple(o.name for o in OBJECTIVES)
 HISTORY_COLUMNS = ["round", "designs_added", *(f"added_{r}" for r in REASONS[:4]), "designs_simulated",
@@ -322,11 +336,17 @@ def refine(responses, models, pareto, optimum, section, ctx, full_model):
                         section.max_designs - added)
     infill.append(check)
     data = pd.concat([data, check.drop(columns=["round", "reason"])], ignore_index=True)
+    spent = added + int(check["reason"].str.startswith("final").sum())
+    walk = walk_extremes(data, next_id + len(check), len(history) + 2, section, ctx, full_model, ref,
+                         min(section.anchor_designs, section.max_designs - spent))
+    infill.append(walk)
+    data = pd.concat([data, walk.drop(columns=["round", "reason"])], ignore_index=True)
     infill = pd.concat(infill, ignore_index=True)
     history = pd.DataFrame(history, columns=HISTORY_COLUMNS)
     summary = {"status": status, "reason": reason, "rounds": len(history), "designs_added": int(added),
                "front_check_designs": int((check["reason"] == "front_check").sum()),
                "final_designs": int(check["reason"].str.startswith("final").sum()),
+               "anchor_designs": int(len(walk)),
                "refuted": [{k: r[k] for k in ("sample_id", "round", "reason")} | {"zone_radius": r["radius"]}
                            for r in refuted],
                "hypervolume_initial": hv0, "hypervolume_final": _front_hv(data, ref),
@@ -342,6 +362,50 @@ def front_check(models, pareto, data, first_id, round_no, section, ctx, full_mod
     if not len(X):
         return data.iloc[:0].assign(round=np.int64(round_no), reason="")
     return full_model(X, reasons, first_id, round_no)
+
+
+def walk_extremes(data, first_id, round_no, section, ctx, full_model, ref, budget):
+    """The compass search on the full model from the verified front's extremes (:class:`~pipeline.moo.walk.
+    ExtremeWalk`), ``budget`` designs at most, reason ``anchor``; its batches are rounds ``round_no``,
+    ``round_no + 1``, ... (each its own checkpoint store).
+
+    Where the metamodels see no gain left at a tail of the front, they may be wrong there (a corner the
+    sample hardly saw, a regime boundary the front runs along): each walker starts at the design with the
+    smallest value of one objective and steps along the coordinates (one level of an integer variable),
+    keeping a step when its full-model objectives add hypervolume to the verified front.
+    """
+    empty = data.iloc[:0].assign(round=np.int64(round_no), reason="")
+    if budget <= 0 or not len(data):
+        return empty
+    span = ctx.upper - ctx.lower
+    integer = np.array([v in INTEGER_VARIABLES for v in DESIGN_VARIABLES])
+    unit = lambda X: (np.asarray(X, float) - ctx.lower) / span
+    natural = lambda U: np.where(integer, np.round(ctx.lower + U * span), ctx.lower + U * span)
+    ok = data["feasible"].astype(bool).to_numpy() & (data["status"].eq("ok").to_numpy() if "status" in data else True)
+    F = data[list(OBJ)].to_numpy(float)
+    rows = verified_front(data, OBJ, DESIGN_VARIABLES)
+    knee = [int(rows[make_scalarization(ctx.config.optimize, F[rows]).choose(F[rows])[0]])] if len(rows) else []
+    walk = ExtremeWalk(unit(data[list(DESIGN_VARIABLES)].to_numpy(float)), F, ok, ref,
+                       np.where(integer, 1.0 / span, 0.0), valid=lambda U: representable(natural(U), ctx),
+                       starts=knee)
+    ids = list(data["sample_id"].astype(np.int64))  # per row of the walk's table
+    out, k = [], 0
+    while k < budget:
+        U, notes = walk.plan(budget - k)
+        if not len(U):
+            break
+        X = natural(U)
+        why = [f"anchor: walk from the {OBJ[n['objective']] + ' extreme' if n['objective'] is not None else 'knee'}, "
+               f"from sample {ids[n['base']]}, "
+               f"{DESIGN_VARIABLES[n['var']]} " + (f"{n['step'] * span[n['var']]:+.0f} level" if integer[n['var']]
+                                                   else f"{n['step']:+.4g} bound-widths") for n in notes]
+        resp = full_model(X, why, first_id + k, round_no + len(out))
+        ok = resp["feasible"].astype(bool).to_numpy() & resp["status"].eq("ok").to_numpy()
+        walk.tell(unit(X), resp[list(OBJ)].to_numpy(float), ok, notes)
+        ids += list(resp["sample_id"].astype(np.int64))
+        out.append(resp)
+        k += len(X)
+    return pd.concat(out, ignore_index=True) if out else empty
 
 
 def run(inputs, section, ctx, round_stores):

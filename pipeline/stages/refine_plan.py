@@ -35,10 +35,15 @@ def _perturbations(X_centres, ctx, section, rng, n=BOUNDARY_PERTURBATIONS, step=
     U0 = np.repeat(_unit(X_centres, ctx), n, axis=0)
     U = np.clip(U0 + cont * rng.normal(0.0, step, U0.shape), 0.0, 1.0)
     X = ctx.lower + U * (ctx.upper - ctx.lower)
-    L2 = crank_length_of(X, ctx.params)
-    with np.errstate(invalid="ignore"):
-        ok = (L2 >= ctx.study.L2_min) & (L2 <= ctx.study.L2_max)
+    ok = representable(X, ctx)
     return U[ok], X[ok]
+
+
+def representable(X, ctx):
+    """Per row of X (natural units): the linkage can be built (L2 within the study's limits)."""
+    L2 = crank_length_of(np.atleast_2d(X), ctx.params)
+    with np.errstate(invalid="ignore"):
+        return (L2 >= ctx.study.L2_min) & (L2 <= ctx.study.L2_max)
 
 
 def regime_classifier(models):
@@ -197,8 +202,9 @@ def _candidates(models, pareto, verified_X, section, ctx, exclude, seed):
 def plan_final(models, pareto, data, round_no, section, ctx, ref, budget, front_rows):
     """The designs simulated after the rounds: ``verify.front_points`` points spread along the final front
     (``front_rows``, the verify stage's rule; reason ``front_check``) and up to ``refine.final_designs``
-    (within ``budget``) front designs by the hypervolume gain of the final metamodels' bound, then, where
-    they see no gain left, designs on the predicted regime boundary next to the verified front (``final``).
+    (within ``budget``, less the ``refine.anchor_designs`` kept for the walk that follows them) front designs
+    by the hypervolume gain of the final metamodels' bound, then, where they see no gain left, designs on the
+    predicted regime boundary next to the verified front (``final``).
 
     Returns
     -------
@@ -209,7 +215,7 @@ def plan_final(models, pareto, data, round_no, section, ctx, ref, budget, front_
     if vsec.verify_front and len(pareto):
         for x in pareto[list(DESIGN_VARIABLES)].to_numpy(float)[front_rows(pareto, vsec.front_points)]:
             batch.add(x, "front_check")
-    k = min(section.final_designs, max(budget, 0))
+    k = min(section.final_designs, max(budget - section.anchor_designs, 0))
     if k > 0 and len(pareto):
         rows = verified_front(data, OBJ, DESIGN_VARIABLES)
         cand = _candidates(models, pareto, data[list(DESIGN_VARIABLES)].to_numpy(float)[rows], section, ctx, None,

@@ -39,8 +39,8 @@ def _without_times(opt):
 
 
 def _rounds(infill):
-    """The infill of the rounds (without the front check and the final designs)."""
-    return infill[~infill["reason"].str.split(":").str[0].isin(["front_check", "final"])]
+    """The infill of the rounds (without the front check, the final designs and the walk's)."""
+    return infill[~infill["reason"].str.split(":").str[0].isin(["front_check", "final", "anchor"])]
 
 
 def test_refine_stops_and_says_why(smoke_run):
@@ -180,8 +180,9 @@ def test_max_rounds_0_keeps_the_initial_front_and_optimum(smoke_run, tmp_path):
     pd.testing.assert_frame_equal(pareto, pd.read_csv(tmp_path / "smoke" / "pareto_initial.csv"))
     init = json.loads((tmp_path / "smoke" / "optimum_initial.json").read_text())
     assert opt["proposal"]["design"] == init["design"] and opt["proposal"]["f1_pred"] == init["f1_pred"]
-    assert opt["refine"]["designs"]["infill"] == len(infill)  # the front check and the final designs only
-    assert len(infill) <= cfg.verify.front_points + min(off.refine.final_designs, off.refine.max_designs)
+    assert opt["refine"]["designs"]["infill"] == len(infill)  # the front check, the final and the walk's designs
+    assert len(infill) <= cfg.verify.front_points + min(off.refine.final_designs + off.refine.anchor_designs,
+                                                        off.refine.max_designs)
 
 
 class _Stop:
