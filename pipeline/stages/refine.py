@@ -65,10 +65,23 @@ when ``max_rounds`` rounds or ``max_designs`` infill designs are spent
 
 Then the metamodels propose and the full model decides. A front check
 simulates ``verify.front_points`` points spread along the last predicted
-front (those not simulated yet: the points the verify stage checks), and the
-**recommendation** is the selection rule (``optimize.selection``) applied to
-the verified front of every design the run simulated (samples, infill, front
-check), with the **decision set**: the verified-front designs within
+front (those not simulated yet: the points the verify stage checks) with the
+``final`` designs (what is left of ``max_designs`` after the rounds, less
+``anchor_designs``, up to ``final_designs``: front designs by the final
+metamodels' hypervolume gain, then the regime boundary). Last, the
+``anchor`` designs (up to ``anchor_designs``, within ``max_designs``): a
+compass search on the full model itself (:class:`pipeline.moo.walk.
+ExtremeWalk`, :func:`pipeline.stages.refine_walk.walk_extremes`) from the
+verified front's extreme in each objective and from its knee (the selection
+rule's choice), each walker stepping along the coordinates (one level of an
+integer variable) and keeping a step when its full-model objectives add
+hypervolume to the verified front: the front's tails are where the
+metamodels are least trustworthy (a corner the sample hardly saw; a regime
+boundary the front runs along, where the best designs sit just short of it),
+so the picks by prediction stop short there. The **recommendation** is the
+selection rule (``optimize.selection``) applied to the verified front of
+every design the run simulated (samples, infill, front check, final and
+anchor designs), with the **decision set**: the verified-front designs within
 ``optimize.decision_share`` of the front's range of it in every objective.
 ``optimum.json`` holds the recommendation (its full-model values, the final
 metamodels' predictions at it) and, under ``proposal``, the metamodels' last
@@ -93,11 +106,12 @@ from ..problem import objective_names
 from ..surrogates.fitting import Metamodels, refit
 from .refine_plan import _unit, plan_final, plan_round
 from .refine_record import _record
+from .refine_walk import walk_extremes
 
 #: Designs per worker call of the round's simulations (a round is small: one or two designs per call).
 INFILL_CHUNK = 2
 #: Why a design was added (``infill.parquet`` ``reason``), in the order a round plans them.
-REASONS = ("proposal", "miss", "boundary", "front", "front_check", "final")
+REASONS = ("proposal", "miss", "boundary", "front", "front_check", "final", "anchor")
 
 
 
@@ -323,21 +337,32 @@ def refine(responses, models, pareto, optimum, section, problem, full_model):
         history.append(row)
         if status is not None:
             break
-    check = front_check(models, pareto, data, next_id, len(history) + 1, section, problem, full_model, ref,
-                        section.max_designs - added)
-    infill.append(check)
-    data = pd.concat([data, check.drop(columns=["round", "reason"])], ignore_index=True)
+    data, infill, extra = _after_rounds(models, pareto, data, infill, next_id, len(history) + 1, added, section,
+                                        problem, full_model, ref)
     infill = pd.concat(infill, ignore_index=True)
     history = pd.DataFrame(history, columns=history_columns(names))
-    summary = {"status": status, "reason": reason, "rounds": len(history), "designs_added": int(added),
-               "front_check_designs": int((check["reason"] == "front_check").sum()),
-               "final_designs": int(check["reason"].str.startswith("final").sum()),
+    summary = {"status": status, "reason": reason, "rounds": len(history), "designs_added": int(added), **extra,
                "refuted": [{k: r[k] for k in ("sample_id", "round", "reason")} | {"zone_radius": r["radius"]}
                            for r in refuted],
                "hypervolume_initial": hv0, "hypervolume_final": _front_hv(data, ref, problem),
                "reference_point": dict(zip(names, map(float, ref))), "reference_rule": rule}
     record = _record(optimum, infill, history, summary, data, responses, models, pareto, problem)
     return infill, history, models, pareto, record
+
+
+def _after_rounds(models, pareto, data, infill, first_id, round_no, added, section, problem, full_model, ref):
+    """The front check with the final designs (round ``round_no``), then the walk from the front's extremes
+    (rounds from ``round_no + 1``): (data, infill parts, the summary's counts)."""
+    check = front_check(models, pareto, data, first_id, round_no, section, problem, full_model, ref,
+                        section.max_designs - added)
+    data = pd.concat([data, check.drop(columns=["round", "reason"])], ignore_index=True)
+    spent = added + int(check["reason"].str.startswith("final").sum())
+    walk = walk_extremes(data, first_id + len(check), round_no + 1, section, problem, full_model, ref,
+                         min(section.anchor_designs, section.max_designs - spent))
+    data = pd.concat([data, walk.drop(columns=["round", "reason"])], ignore_index=True)
+    counts = {"front_check_designs": int((check["reason"] == "front_check").sum()),
+              "final_designs": int(check["reason"].str.startswith("final").sum()), "anchor_designs": int(len(walk))}
+    return data, [*infill, check, walk], counts
 
 
 def front_check(models, pareto, data, first_id, round_no, section, problem, full_model, ref, budget):
