@@ -203,6 +203,13 @@ def _stopping(row, added, section, tol):
     return None, None
 
 
+def _planned(k, reasons, first_id):
+    """The history's first fields of round ``k``: its designs, counted and listed by reason."""
+    return {"round": k, "designs_added": len(reasons),
+            **{f"added_{r}": sum(w.split(":")[0] == r for w in reasons) for r in REASONS[:4]},
+            "added": _added(reasons, first_id)}
+
+
 def _added(reasons, first_id):
     """The history's account of a round's designs: per reason, the sample ids it added."""
     parts = []
@@ -311,9 +318,7 @@ def refine(responses, models, pareto, optimum, section, problem, full_model):
                                                     ref, exclude=exclude)
         resp = full_model(X, why, next_id, k) if len(X) else data.iloc[:0].assign(round=np.int64(k), reason="")
         t_sim = time.perf_counter() - t0
-        row = {"round": k, "designs_added": len(X),
-               **{f"added_{r}": sum(w.split(":")[0] == r for w in why) for r in REASONS[:4]},
-               "added": _added(why, next_id)}
+        row = _planned(k, why, next_id)
         next_id += len(X)
         added += len(X)
         infill.append(resp)
