@@ -129,7 +129,7 @@ refine:                   # adaptive infill between optimize and verify (pipelin
   seed: 2025              # the perturbations searched for boundary and miss designs
   miss_designs: 2         # designs around a refuted proposal (error above tol_f1 / tol_f2) in the next round
   final_designs: 30       # after the rounds, what is left of max_designs (up to this many): front designs by hypervolume gain, then the regime boundary
-  anchor_designs: 40      # kept from max_designs for last: a compass search on the full model from the verified front's extremes and knee (pipeline/moo/walk.py)
+  anchor_designs: 56      # kept from max_designs for last (the final picks get what the rounds leave beyond it): a compass search on the full model from the verified front's extremes and knee (pipeline/moo/walk.py)
   proposal_stop_probability: 0.2  # the rounds' proposals keep this margin from the regime boundary (predicted stop probability)
   optimism: 1.0           # front designs by the hypervolume gain of their lower confidence bound (prediction - optimism x std)
   refuted_radius: 0.08    # the optimizer avoids this zone around each refuted proposal (Euclidean, unit cube)
