@@ -26,7 +26,6 @@ from .moo.selection import selection_names
 from .sections import (AuditSection, FitSection, OptimizeSection, RefineSection, ReplicatesSection, ReportSection,
                        RunSection, SampleSection, Section, SensitivitySection, SimulateSection, VerifySection)
 
-_Section = Section
 __all__ = ["Config", "ConfigError", "config_model", "load_config", "parse_config", "apply_overrides", "Section",
            "RunSection", "SampleSection", "SimulateSection", "FitSection", "SensitivitySection", "OptimizeSection",
            "RefineSection", "VerifySection", "AuditSection", "ReportSection", "ReplicatesSection"]
@@ -58,7 +57,7 @@ class ConfigError(ValueError):
     """A configuration value that is not allowed (one line, names key, value and what is allowed)."""
 
 
-class Config(_Section):
+class Config(Section):
     """The stages' sections; :func:`config_model` adds those of the problem ``problem`` names."""
 
     problem: str = DEFAULT_PROBLEM  # the problem studied (pipeline.problems): isu-sine, the paper's study

@@ -243,8 +243,9 @@ class Problem(Protocol):
     def composition(self, response: str) -> Optional[Composition]:
         """How ``response`` is composed of per-condition values, or None."""
 
-    def evaluate(self, X, sample_ids) -> Evaluation:
-        """The full model on a batch of designs (picklable, run in a worker)."""
+    def evaluate(self, X, sample_ids, verify=False) -> Evaluation:
+        """The full model on a batch of designs (picklable, run in a worker); ``verify``: the verify stage's
+        batch, to which a problem may add its ``verify_columns`` (the ISU: both readings from one run)."""
 
 
 def objective_names(problem) -> tuple:
