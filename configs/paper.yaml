@@ -5,6 +5,7 @@ run:
   name: paper             # artifacts go to data/paper/
   data_dir: data
   jobs: 2                 # stages `isu run` / `make all` run side by side once their inputs are ready
+  companion: terrain      # run folder of the terrain study (configs/terrain.yaml): both reports show both recommendations in both studies
 
 model:
   eos: bb                 # bb (Beattie-Bridgeman) | ideal_isothermal | ideal_adiabatic | reference (CoolProp)

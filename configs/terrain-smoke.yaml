@@ -10,6 +10,10 @@ terrain:
   limit_speeds_m_s: [4, 8, 12]
   t_settle_s: 2.0
   t_window_s: 6.0
+study:                    # the sinusoid smoke study's (configs/smoke.yaml), for the table of both studies
+  temperatures_C: [20, 120]
+  frequencies_Hz: [2]
+  amplitude_m: 0.05
 sample:
   n_samples: 30
   seed: 7

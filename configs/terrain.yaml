@@ -8,6 +8,7 @@ run:
   name: terrain           # artifacts go to data/terrain/
   data_dir: data
   jobs: 2
+  companion: paper        # run folder of the sinusoid study (configs/paper.yaml): both reports show both recommendations in both studies
 
 model:                    # the paper's ISU (Table A1 by default; override any ISUParameters field under parameters)
   eos: bb                 # bb (Beattie-Bridgeman) | ideal_isothermal | ideal_adiabatic | reference (CoolProp)

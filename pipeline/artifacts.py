@@ -194,6 +194,19 @@ class RunFolder:
             return False
         return not self.changes(name)
 
+    # -- the companion run (run.companion) ---------------------------------------
+    def companion_content(self, name: str) -> str | None:
+        """Digest of the companion run's artifact ``name`` (:func:`pipeline.manifest.whole_digest`; its lineage
+        is its own config's, not checked here); None also when the config names no companion."""
+        companion = getattr(self.config.run, "companion", None)
+        return _manifest.whole_digest(Path(self.config.run.data_dir) / companion, name) if companion else None
+
+    def read_companion(self, name: str):
+        """The companion run's JSON artifact ``name`` (call when :meth:`companion_content` is not None)."""
+        if not name.endswith(".json"):
+            raise ArtifactError(f"companion:{name}: only a companion's JSON artifacts can be read")
+        return json.loads((Path(self.config.run.data_dir) / self.config.run.companion / name).read_text())
+
     def damaged(self, name: str, what: str) -> ArtifactError:
         """The error of an artifact that cannot be read: the file, what is wrong, the remedy."""
         stage = PRODUCER.get(name, "the producing stage")

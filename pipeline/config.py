@@ -99,6 +99,8 @@ class Config(Section):
         dump = self.model_dump(mode="json")
         for key in [k for k, v in dump.items() if v is None]:
             dump.pop(key)
+        if dump.get("run", {}).get("companion", 0) is None:
+            dump["run"].pop("companion")
         if dump.get("problem") == DEFAULT_PROBLEM:
             dump.pop("problem")
         return hashlib.sha256(json.dumps(dump, sort_keys=True).encode()).hexdigest()[:16]
@@ -216,6 +218,9 @@ def parse_config(raw: dict, default_name: str = "run") -> Config:
         raise ConfigError(_format_error(err, raw, model)) from None
     _check_against_problem(cfg)
     if cfg.run.name is None:
+        if cfg.run.companion == default_name:
+            raise ConfigError(f"config error: run.companion={default_name!r} names this run itself; "
+                              "allowed: another study's run folder under data_dir, or null")
         cfg = cfg.model_copy(update={"run": cfg.run.model_copy(update={"name": default_name})})
     return _cap_jobs(cfg)
 

@@ -74,6 +74,12 @@ class Node:
         code of every upstream node.
     section : str or None
         Config section passed to the function (None: the node's name).
+    companion : tuple of str
+        Artifact names of the companion run (``run.companion``: another
+        study's run folder) it reads when they are there and their files are
+        the ones their stage wrote; passed in ``inputs`` as
+        ``"companion:<name>"`` only then. Their digests are recorded like an
+        input's: the stage is out of date when one changes, appears or goes.
     on_demand : bool
         Not run by ``isu run`` / ``make all`` (:func:`default_stages`); only by
         its own command (``isu <name>``, ``make <name>``).
@@ -95,6 +101,7 @@ class Node:
     section: str | None = None
     resources: tuple[str, ...] = ()
     optional: tuple[str, ...] = ()
+    companion: tuple[str, ...] = ()
     on_demand: bool = False
 
     @property
@@ -139,10 +146,12 @@ _NODES: tuple[Node, ...] = (  # in reading order; GRAPH is their run order
          inputs=("pareto.csv", "optimum.json"), outputs=("verification.csv", "verification_conditions.csv"),
          params=("verify",), code=("stages/verify.py", "moo/*.py", "evaluation.py")),
     Node("trajectories", "pipeline.stages.trajectories:run",  # the baseline's runs, the chosen optimum's basins
-         inputs=("optimum.json",),
-         outputs=("trajectories.parquet", "static_curves.parquet", "trajectories.json", "basins.parquet"),
+         inputs=("optimum.json",),  # and the reference designs and recommendations in both studies
+         outputs=("trajectories.parquet", "static_curves.parquet", "trajectories.json", "basins.parquet",
+                  "companion.csv"),
          params=("@model", "@figures"),  # Fig. 12 and the basins run at the study amplitude
-         code=("stages/trajectories.py", "jsonable.py", _MODEL_CODE), section="trajectories"),
+         code=("stages/trajectories.py", "jsonable.py", _MODEL_CODE), section="trajectories",
+         companion=("optimum.json",)),
     Node("audit", "pipeline.stages.audit:run",  # NSGA-II on the full model: thousands of designs, on demand
          inputs=(), outputs=("audit_front.csv", "audit.json"),
          params=("@model", "@space", "audit.pop_size", "audit.n_gen", "audit.seed",
@@ -154,7 +163,7 @@ _NODES: tuple[Node, ...] = (  # in reading order; GRAPH is their run order
          inputs=("samples.parquet", "simulations.parquet", "responses.parquet", "validation.csv",
                  "predictions.csv", "sobol.csv", "pareto.csv", "optimum.json", "refine_history.csv", "verification.csv",
                  "verification_conditions.csv", "trajectories.parquet", "static_curves.parquet",
-                 "trajectories.json", "basins.parquet"),
+                 "trajectories.json", "basins.parquet", "companion.csv"),
          outputs=("report",), params=("report",),
          code=("stages/report.py", "report/*.py", "moo/*.py", *_SEAM_CODE, _MODEL_CODE, "@report", "templates/*"),
          resources=("manifest",), optional=("infill.parquet", "audit_front.csv", "audit.json")),

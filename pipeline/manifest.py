@@ -136,3 +136,16 @@ def changed_files(root: Path, entry: dict) -> list[str]:
         elif file_digest(p)["sha256"] != want["sha256"]:
             out.append(f"{rel} changed since it was written (SHA-256 differs)")
     return out
+
+
+def whole_digest(root: Path, name: str) -> str | None:
+    """Digest of the artifact ``name`` of the run folder ``root`` when its files are the ones its stage wrote
+    (:func:`content_digest`); None when it is not there, not in the manifest, changed, or the manifest is
+    damaged."""
+    try:
+        entry = read(root / MANIFEST_FILE)["artifacts"].get(name)
+    except ArtifactError:
+        return None
+    if entry is None or not (root / name).exists() or changed_files(root, entry):
+        return None
+    return content_digest(artifact_files(root, name))

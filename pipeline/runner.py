@@ -16,6 +16,8 @@ from .stages import StageError
 
 #: Outputs of each stage (used to skip stages that are up to date).
 OUTPUTS = {n.name: n.outputs for n in graph.GRAPH}
+#: The prefix of a companion run's artifact among a stage's inputs (:attr:`pipeline.graph.Node.companion`).
+COMPANION = "companion:"
 
 
 def _resource(kind: str, node: graph.Node, cfg: Config, folder: RunFolder):
@@ -47,6 +49,11 @@ def call_stage(node: graph.Node, cfg: Config, folder: RunFolder, problem, read=N
     inputs = {name: folder.read(name) for name in names}
     if read is not None:
         read.update({name: folder.content(name) for name in names})
+    for name, digest in companion_digests(node, folder).items():
+        if digest is not None:
+            inputs[name] = folder.read_companion(name.removeprefix(COMPANION))
+            if read is not None:
+                read[name] = digest
     resources = {kind: _resource(kind, node, cfg, folder) for kind in node.resources}
     out = stage_function(node)(inputs, getattr(cfg, node.section_name, None), problem, **resources)
     missing = [name for name in node.outputs if name not in out]
@@ -89,15 +96,25 @@ def run_stage(stage: str, cfg: Config, log=print, skip_current=False):
     return folder
 
 
+def companion_digests(node: graph.Node, folder: RunFolder) -> dict:
+    """``"companion:<name>"`` -> the digest of each companion artifact ``node`` reads (None: not there)."""
+    return {COMPANION + name: folder.companion_content(name) for name in node.companion}
+
+
 def up_to_date(stage: str, folder: RunFolder) -> bool:
     """True when every output of ``stage`` is current (its files the ones the stage wrote), the inputs it
-    was made from are unchanged, and no current optional input was written after them (the manifest's
-    ``written`` times; ``make``'s ``touch`` does not change them)."""
+    was made from are unchanged (a companion run's too: changed, appeared or gone), and no current optional
+    input was written after them (the manifest's ``written`` times; ``make``'s ``touch`` does not change
+    them)."""
     outs = OUTPUTS[stage]
     if not (outs and all(folder.is_current(o) for o in outs)):
         return False
     entries = folder.manifest()["artifacts"]
-    if any(folder.content(name) != digest for o in outs for name, digest in entries[o]["inputs"].items()):
+    if any(folder.content(name) != digest for o in outs for name, digest in entries[o]["inputs"].items()
+           if not name.startswith(COMPANION)):
+        return False
+    companion = companion_digests(graph.node(stage), folder)
+    if any(entries[o]["inputs"].get(name) != digest for o in outs for name, digest in companion.items()):
         return False
     written = {name: entry.get("written", "") for name, entry in entries.items()}
     made = min(written[o] for o in outs)

@@ -24,6 +24,17 @@ class RunSection(_Section):
     name: Optional[str] = None  # run folder under data_dir; default: the config file's stem
     data_dir: str = "data"
     jobs: int = Field(2, ge=1)  # stages `isu run` / `make all` runs side by side when their inputs are ready
+    #: The run folder (under data_dir) of a companion study over the same design space: the stages that
+    #: declare companion inputs (:attr:`pipeline.graph.Node.companion`) read its artifacts when they are
+    #: there and whole (the ISU's sinusoid and terrain studies name each other). None: no companion.
+    companion: Optional[str] = None
+
+    @model_validator(mode="after")
+    def _companion_elsewhere(self):
+        if self.companion is not None and self.companion == self.name:
+            raise ValueError(f"run.companion={self.companion!r} names this run itself; "
+                             "allowed: another study's run folder under data_dir, or null")
+        return self
 
 
 class SampleSection(_Section):

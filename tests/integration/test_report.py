@@ -131,9 +131,27 @@ def test_markdown_shows_every_figure_and_the_tables(report_dir):
     for name in FIGURES:
         assert f"]({name})" in text
     for heading in ("Run", "Sample and full-model simulations", "Metamodels", "Sensitivity", "Optimum",
-                    "Verification", "Every steady state", "Comparison with the paper"):
+                    "Verification", "Both studies", "Every steady state", "Comparison with the paper"):
         assert re.search(rf"^## {re.escape(heading)}", text, re.M), heading
     assert "```yaml" in text and "amplitude_m" in text
+    # the smoke config names no companion run: the table has the references and our recommendation, and says so
+    assert "names no companion run" in text
+
+
+def test_both_studies_table_is_the_runs_designs_on_the_full_model(smoke_run):
+    cfg, folder = smoke_run
+    table = pd.read_csv(folder.path / "companion.csv")
+    optimum = json.loads((folder.path / "optimum.json").read_text())
+    ver = pd.read_csv(folder.path / "verification.csv")
+    assert list(table["design"]) == ["baseline", "paper_optimum", "sinusoid_recommendation"]
+    rec = table.iloc[2]
+    assert {k: rec[k] for k in optimum["design"]} == pytest.approx(optimum["design"])
+    # the sinusoid columns are this study's: the verify stage's full-model values of the same designs
+    for role, row in (("baseline", 0), ("paper_optimum", 1), ("optimum", 2)):
+        v = ver[ver["role"] == role].iloc[0]
+        assert table.loc[row, "sinusoid_f1"] == pytest.approx(v["f1"], rel=1e-9), role
+        assert table.loc[row, "sinusoid_f2"] == pytest.approx(v["f2"], rel=1e-9), role
+    assert (table["terrain_status"] == "ok").all() and (table["terrain_f1"] > 0).all()
 
 
 def test_comparison_has_a_row_per_paper_value(report_dir):

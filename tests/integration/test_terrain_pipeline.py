@@ -15,8 +15,10 @@ CONFIG = Path(__file__).resolve().parents[2] / "configs" / "terrain-smoke.yaml"
 
 
 @pytest.fixture(scope="module")
-def terrain_run(tmp_path_factory):
-    cfg = load_config(CONFIG, overrides=[f"run.data_dir={tmp_path_factory.mktemp('terrain_data')}"])
+def terrain_run(smoke_run):
+    """The terrain smoke study beside the sinusoid smoke study, which it names as its companion run."""
+    smoke_cfg, _ = smoke_run
+    cfg = load_config(CONFIG, overrides=[f"run.data_dir={smoke_cfg.run.data_dir}", f"run.companion={smoke_cfg.run.name}"])
     return cfg, run_all(cfg, log=lambda msg: None)
 
 
@@ -60,3 +62,22 @@ def test_the_report_renders_with_the_terrain_section(terrain_run):
     assert "## Recommendation" in md and "terrain_aw_speed.png" in md and "ride_limit_m_s" in md
     sweeps = pd.read_parquet(folder.path / "trajectories.parquet")
     assert set(sweeps["role"]) == {"baseline", "paper_optimum", "optimum"} and np.isfinite(sweeps["aw"]).all()
+
+
+def test_the_report_shows_both_recommendations_in_both_studies(terrain_run, smoke_run):
+    cfg, folder = terrain_run
+    _, smoke = smoke_run
+    table = pd.read_csv(folder.path / "companion.csv")
+    assert list(table["design"]) == ["baseline", "paper_optimum", "terrain_recommendation", "sinusoid_recommendation"]
+    theirs = json.loads((smoke.path / "optimum.json").read_text())["design"]
+    assert {k: table.iloc[3][k] for k in theirs} == pytest.approx(theirs)
+    ver = pd.read_csv(folder.path / "verification.csv")
+    mine = ver[ver["role"] == "optimum"].iloc[0]  # the terrain columns are this study's verified values
+    assert table.iloc[2]["terrain_f1"] == pytest.approx(mine["f1"], rel=1e-9)
+    assert table.iloc[2]["terrain_f2"] == pytest.approx(mine["f2"], rel=1e-9)
+    theirs_ver = pd.read_csv(smoke.path / "verification.csv")
+    rec = theirs_ver[theirs_ver["role"] == "optimum"].iloc[0]  # the same study section as the smoke study's
+    assert table.iloc[3]["sinusoid_f1"] == pytest.approx(rec["f1"], rel=1e-9)
+    assert table.iloc[3]["sinusoid_f2"] == pytest.approx(rec["f2"], rel=1e-9)
+    md = (folder.path / "report" / "report.md").read_text()
+    assert "## Both studies" in md and "the sinusoid study's recommendation" in md

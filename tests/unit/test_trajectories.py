@@ -47,7 +47,8 @@ def paper_sinusoid():
 
 def test_outputs_are_long_tables(paper_sinusoid):
     out, _ = paper_sinusoid
-    assert set(out) == {"trajectories.parquet", "static_curves.parquet", "trajectories.json", "basins.parquet"}
+    assert set(out) == {"trajectories.parquet", "static_curves.parquet", "trajectories.json", "basins.parquet",
+                        "companion.csv"}
     traj = out["trajectories.parquet"]
     assert list(traj.columns) == ["run", "temperature_C", *HISTORY_COLUMNS]
     assert set(traj["run"]) == {"sweep", "study"} and set(traj["temperature_C"]) == {20.0}

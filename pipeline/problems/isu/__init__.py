@@ -62,7 +62,7 @@ class IsuSine:
     #: The config keys behind the graph's placeholders (:mod:`pipeline.graph`): the design space and L2, the
     #: full model, the trajectories stage's figures.
     LINEAGE = {"@space": ("design_space", "model.parameters"), "@model": ("model", "study"),
-               "@figures": ("trajectories",)}
+               "@figures": ("trajectories", "terrain", "run.companion")}  # terrain: the companion table's
     #: The problem's own sources (relative to ``pipeline/``), in every simulating stage's code digest.
     CODE = ("model/**/*.py", "problems/isu/*.py")
     #: Its report's sources (the report stage's code digest: ``@report`` in the graph).
@@ -122,10 +122,13 @@ class IsuSine:
         return build_report(inputs, manifest, self, figure_dpi)
 
     def figure_runs(self, inputs, section):
-        """The trajectories stage's runs (:func:`pipeline.problems.isu.trajectories.figure_runs`)."""
+        """The trajectories stage's runs (:func:`pipeline.problems.isu.trajectories.figure_runs`) and both
+        studies' table (:func:`pipeline.problems.isu.companion.both_studies`)."""
+        from .companion import both_studies
         from .trajectories import figure_runs
 
-        return figure_runs(inputs, section, self)
+        return {**figure_runs(inputs, section, self),
+                "companion.csv": both_studies(self, inputs["optimum.json"], inputs.get("companion:optimum.json"))}
 
     def evaluate(self, X, sample_ids, verify=False):
         """The full model: the study's reading, or (``verify``) every steady state with both readings' columns."""

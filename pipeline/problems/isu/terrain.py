@@ -86,14 +86,16 @@ class IsuTerrain:
 
     name = "isu-terrain"
     #: Config sections: the model and the design space as the sinusoid study's, the terrain study; ``study``
-    #: only for ``isu evaluate --frequency`` (the sinusoid's conditions) with this config: no stage reads it.
+    #: for the companion table's sinusoid study (:mod:`.companion`) and ``isu evaluate --frequency``.
     SECTIONS = {"model": (ModelSection, ModelSection()), "design_space": (DesignSpaceSection, DesignSpaceSection()),
                 "terrain": (TerrainSection, TerrainSection()), "study": (StudySection, StudySection())}
     #: The config keys behind the graph's placeholders: L2 reads the parameters; the full model the
     #: model and the terrain study; the figure runs (a_w against speed, the ride-limit grid) the terrain section.
     LINEAGE = {"@space": ("design_space", "model.parameters", "terrain.L2_min_m", "terrain.L2_max_m"),
-               "@model": ("model", "terrain"), "@figures": ("terrain",)}
-    CODE = ("model/**/*.py", "problems/isu/terrain*.py", "problems/isu/config.py")
+               "@model": ("model", "terrain"), "@figures": ("terrain", "study", "run.companion")}
+    #: Its own sources; ``__init__``, ``frames`` and ``companion``: the sinusoid study of the companion table.
+    CODE = ("model/**/*.py", "problems/isu/terrain*.py", "problems/isu/config.py", "problems/isu/__init__.py",
+            "problems/isu/frames.py", "problems/isu/companion.py")
     REPORT_CODE = ("problems/isu/report/terrain.py", "problems/isu/terrain_figures.py")
     RESPONSE_NAMES = tuple(o.name for o in OBJECTIVES)
     OBJECTIVE_NAMES = tuple(o.name for o in OBJECTIVES)
@@ -163,10 +165,12 @@ class IsuTerrain:
 
     def figure_runs(self, inputs, section):
         """The trajectories stage's runs: a_w against speed of the reference designs and the recommendation
-        (:func:`.terrain_figures.speed_sweeps`)."""
+        (:func:`.terrain_figures.figure_runs`), and both studies' table (:func:`.companion.both_studies`)."""
+        from .companion import both_studies
         from .terrain_figures import figure_runs
 
-        return figure_runs(inputs, self)
+        return {**figure_runs(inputs, self),
+                "companion.csv": both_studies(self, inputs["optimum.json"], inputs.get("companion:optimum.json"))}
 
     @property
     def report_captions(self):

@@ -13,6 +13,7 @@ import pandas as pd
 
 from ....model.parameters import DESIGN_VARIABLES
 from ....moo import pipeline_designs, verified_front
+from ..companion import display_table, missing_note
 from ..trajectories import as_runs
 from . import audit as ra
 from . import figures as sf
@@ -102,6 +103,11 @@ def run_tables(inputs, manifest, ctx, comparison):
         "comparison": table_view(comparison_display(comparison), "Ours vs the paper",
                                  {"ours": sig(5), "paper": sig(5), "difference": sig(5), "difference [%]": pct}),
     }
+    companion = inputs.get("companion.csv")
+    if companion is not None and len(companion):
+        views["both_studies"] = table_view(display_table(companion), "Each design in both studies (full model)",
+                                           {c: sig(5) for c in ("sinusoid f1 [m/s^2]", "sinusoid f2 [N]",
+                                                                "terrain f1 [m/s^2]", "terrain f2 [N]")})
     frames = {"comparison.csv": comparison, "optimum_table.csv": t1, "verification_table.csv": t2,
               "timings.csv": timings}
     return views, frames
@@ -149,5 +155,7 @@ def build_report(inputs, manifest, ctx, figure_dpi):
         frames["audit_comparison.csv"] = audit["table"]
     context = document(inputs, manifest, ctx, runs, views, images)
     context["audit"] = audit
+    if "both_studies" in views:
+        context["both_note"] = missing_note(ctx, inputs["companion.csv"])
     documents = render(context)
     return {**images, **documents, **frames}

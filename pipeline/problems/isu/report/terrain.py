@@ -23,6 +23,7 @@ from ....moo import verified_front
 from ....moo.designs import design_columns, pipeline_designs
 from ....problem import objective_names
 from ....report.common import figure_png
+from ..companion import display_table, missing_note
 
 ROLE_ORDER = ("optimum", "proposal", "baseline", "paper_optimum")
 
@@ -173,6 +174,14 @@ def document(inputs, manifest, problem, images, captions):
     own = [("figure", name) for name in images if name not in ("pareto_front.png", "metamodel.png")]
     cond = _conditions_table(ver, problem)
     sections.append(("The problem's own figures and values", own + ([("table", cond)] if len(cond) else [])))
+    companion = inputs.get("companion.csv")
+    if companion is not None and len(companion):
+        note = missing_note(problem, companion)
+        sections.append(("Both studies: the terrain (this one) and the sinusoid (paper Section 4)", [
+            "The designs of both studies on the full model in both: this terrain study, and the sinusoid study "
+            "(f1 = mean + 3 sigma of the RMS body acceleration over nine sinusoids, its worst steady state; f2 the "
+            "peak side force) with this config's study section or its defaults." + (f" {note}" if note else ""),
+            ("table", display_table(companion))]))
     return sections
 
 
