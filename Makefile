@@ -29,6 +29,7 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/pip install -q -e '.[cluster,test]'
 	$(ISU) evaluate --design L1=0.4,L3=0.23,Dz=0.003,Dd=0.005,n=3 --temperature 20 --frequency 3 > /dev/null  # compiles the ride kernel into its disk cache
 	$(PY) -c 'from pipeline.model import BASELINE_DESIGN, sun2025; from pipeline.model.ride.steady import steady_trajectory; steady_trajectory(BASELINE_DESIGN, 20.0, 3.0, 0.05, sun2025())'  # and the trajectory recorder
+	$(ISU) evaluate --design L1=0.4,L3=0.23,Dz=0.003,Dd=0.005,n=3 --road D --speed 10 --seeds 1 > /dev/null  # and the terrain kernel (about 40 s to compile)
 	touch $@
 
 ## install: build .venv from pyproject.toml (every other target does this first)
