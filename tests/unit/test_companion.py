@@ -113,3 +113,12 @@ def test_the_reports_view_marks_failed_and_infeasible_designs(small_table):
     assert missing_note(problem, table) is None
     note = missing_note(problem, table[table["design"] != "sinusoid_recommendation"])
     assert "`data/s` has no whole optimum.json" in note
+
+
+def test_an_incomplete_companion_design_is_one_error_naming_its_file(small_table):
+    from pipeline.errors import StageError
+    from pipeline.problems.isu.companion import designs_to_compare
+
+    _, problem, _ = small_table
+    with pytest.raises(StageError, match=r"data/s/optimum.json has no complete 'design'"):
+        designs_to_compare(problem, {"design": dict(PAPER_OPTIMUM_DESIGN)}, {"design": {"L1": 0.5}})

@@ -22,6 +22,7 @@ import pandas as pd
 
 from ...model.parameters import DESIGN_VARIABLES
 from .config import StudySection, TerrainSection
+from .trajectories import optimum_design
 
 #: The two studies: column prefix -> (problem name, the words of the report).
 STUDIES = {"sinusoid": ("isu-sine", "the sinusoid study"), "terrain": ("isu-terrain", "the terrain study")}
@@ -41,12 +42,10 @@ def _studies(cfg):
     return {"sinusoid": IsuSine(shared), "terrain": IsuTerrain(shared)}
 
 
-def _design(optimum, where):
-    design = (optimum or {}).get("design") or {}
-    try:
-        return {k: float(design[k]) for k in DESIGN_VARIABLES}
-    except (KeyError, TypeError, ValueError):
-        raise ValueError(f"{where} has no complete 'design' ({', '.join(DESIGN_VARIABLES)})") from None
+def _own_and_other(problem):
+    """The column prefixes of this run's study and of its companion's."""
+    own = next(p for p, (name, _) in STUDIES.items() if name == problem.name)
+    return own, next(p for p in STUDIES if p != own)
 
 
 def designs_to_compare(problem, optimum, companion_optimum=None):
@@ -61,17 +60,16 @@ def designs_to_compare(problem, optimum, companion_optimum=None):
     companion_optimum : dict or None
         The companion run's ``optimum.json`` (None: there is none).
     """
-    own = next(p for p, (name, _) in STUDIES.items() if name == problem.name)
-    other = next(p for p in STUDIES if p != own)
+    own, other = _own_and_other(problem)
     run = problem.config.run
     rows = [(key, problem.reference_labels.get(key, key), dict(d), "reference design")
             for key, d in problem.references.items()]
     rows.append((f"{own}_recommendation", f"{STUDIES[own][1]}'s recommendation",
-                 _design(optimum, "optimum.json"), f"{run.data_dir}/{run.name}/optimum.json"))
+                 optimum_design(optimum), f"{run.data_dir}/{run.name}/optimum.json"))
     if companion_optimum is not None:
         source = f"{run.data_dir}/{run.companion}/optimum.json"
         rows.append((f"{other}_recommendation", f"{STUDIES[other][1]}'s recommendation",
-                     _design(companion_optimum, source), source))
+                     optimum_design(companion_optimum, source), source))
     return rows
 
 
@@ -102,10 +100,7 @@ def both_studies(problem, optimum, companion_optimum=None):
 
 
 def _cell(row, prefix, column):
-    value = row[f"{prefix}_{column}"]
-    if row[f"{prefix}_status"] != "ok":
-        return "failed"
-    return float(value)
+    return "failed" if row[f"{prefix}_status"] != "ok" else float(row[f"{prefix}_{column}"])
 
 
 def display_table(table):
@@ -126,8 +121,7 @@ def display_table(table):
 def missing_note(problem, table):
     """A sentence when the companion study's recommendation is not in the table (None when it is or the run
     names no companion)."""
-    own = next(p for p, (name, _) in STUDIES.items() if name == problem.name)
-    other = next(p for p in STUDIES if p != own)
+    _, other = _own_and_other(problem)
     run = problem.config.run
     if f"{other}_recommendation" in set(table["design"]):
         return None

@@ -106,11 +106,13 @@ def basins_frame(design, temperature_C, frequency_Hz, amplitude_m, problem, trav
     return frame[list(BASIN_COLUMNS)]
 
 
-def _optimum_design(optimum):
+def optimum_design(optimum, where="optimum.json"):
+    """The ``design`` of an ``optimum.json`` (n an integer); StageError naming ``where`` when it is incomplete."""
     try:
         d = {k: float(optimum["design"][k]) for k in DESIGN_VARIABLES}
     except (KeyError, TypeError, ValueError):
-        raise StageError("optimum.json has no complete 'design' (L1, L3, Dz, Dd, n): rerun `make optimize`") from None
+        raise StageError(f"{where} has no complete 'design' (L1, L3, Dz, Dd, n): rerun `make optimize` "
+                         "for that run") from None
     return {**d, "n": int(round(d["n"]))}
 
 
@@ -148,7 +150,7 @@ def figure_runs(inputs, section, problem):
                                                **{c: history[c] for c in HISTORY_COLUMNS}}))
     empty = pd.DataFrame({"run": pd.Series(dtype=str), "temperature_C": pd.Series(dtype=float),
                           **{c: pd.Series(dtype=float) for c in HISTORY_COLUMNS}})
-    optimum = _optimum_design(inputs["optimum.json"])
+    optimum = optimum_design(inputs["optimum.json"])
     where = {"temperature_C": float(problem.study.conditions[0].temperature_C), "frequency_Hz": BASIN_FREQUENCY,
              "amplitude_m": float(problem.config.study.amplitude_m)}
     basin_table = basins_frame(optimum, where["temperature_C"], where["frequency_Hz"], where["amplitude_m"], problem)
