@@ -160,8 +160,8 @@ class RunFolder:
                 tmp.write_text(yaml.safe_dump(self.config.model_dump(mode="json"), sort_keys=False))
 
     # -- checks -----------------------------------------------------------
-    def check(self, name: str):
-        """Raise ArtifactError unless ``name`` exists and matches the current config.
+    def check(self, name: str, current: bool = True):
+        """Raise ArtifactError unless ``name`` exists and matches the current config (any, ``current`` False).
 
         A folder artifact exists when the file that stands for it does
         (:func:`pipeline.graph.make_file`: ``metamodels/selection.json``, ``report/report.html``).
@@ -174,7 +174,7 @@ class RunFolder:
         if entry is None:
             raise ArtifactError(f"{path} is not in the run's manifest: {rerun(stage)}")
         expected = self.config.lineage_hash(entry["stage"])
-        if entry["lineage"] != expected:
+        if current and entry["lineage"] != expected:
             raise ArtifactError(f"{path} was made under a different config or code (the settings or the code it "
                                 f"depends on changed): rerun `make {entry['stage']}` with this config")
         return path
@@ -215,16 +215,16 @@ class RunFolder:
         return ArtifactError(f"{self.path / name} is {what}{since}: {rerun(stage)}")
 
     # -- any artifact, by name -------------------------------------------------
-    def read(self, name: str):
-        """An input artifact's contents (checked against the current config), by its name's form.
+    def read(self, name: str, current: bool = True):
+        """An input artifact's contents by its name's form (checked against the current config if ``current``).
 
         An artifact whose files changed since its stage wrote them is refused (edited, partly
         overwritten), but those of :data:`CHECKED_BY_READER`, which their reader checks row by row.
         """
         if name.endswith((".parquet", ".csv")):
-            value = self.read_table(name)
+            value = self.read_table(name, current=current)
         elif name.endswith(".json"):
-            value = self.read_json(name)
+            value = self.read_json(name, current=current)
         elif is_models(name):
             value = self.read_models(name)
         else:
@@ -256,8 +256,8 @@ class RunFolder:
         self.register(name, stage, inputs)
         return path
 
-    def read_table(self, name: str, columns=None) -> pd.DataFrame:
-        path = self.check(name)
+    def read_table(self, name: str, columns=None, current: bool = True) -> pd.DataFrame:
+        path = self.check(name, current)
         stage = PRODUCER.get(name, "the producing stage")
         try:
             df = pd.read_parquet(path) if name.endswith(".parquet") else pd.read_csv(path)
@@ -276,8 +276,8 @@ class RunFolder:
         self.register(name, stage, inputs)
         return path
 
-    def read_json(self, name: str):
-        path = self.check(name)
+    def read_json(self, name: str, current: bool = True):
+        path = self.check(name, current)
         try:
             return json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as e:
