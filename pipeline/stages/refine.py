@@ -165,7 +165,8 @@ def refit_models(models, data, problem, hyperparameters="fixed"):
     return Metamodels(out.models, out.selection)
 
 
-def _front_hv(table, ref, problem):
+def front_hypervolume(table, ref, problem):
+    """The hypervolume of the verified front of ``table`` (full-model values) on reference point ``ref``."""
     names = objective_names(problem)
     return hypervolume(table[list(names)].to_numpy(float)[verified_front(table, names, problem.space.names)], ref)
 
@@ -307,7 +308,7 @@ def refine(responses, models, pareto, optimum, section, problem, full_model):
     tol = tolerances(section, names)
     ref, rule, _ = reference_from(problem.config.audit, lambda: baseline_objectives(problem))
     data = responses.copy()
-    hv_prev = hv0 = _front_hv(data, ref, problem)
+    hv_prev = hv0 = front_hypervolume(data, ref, problem)
     next_id = int(responses["sample_id"].max()) + 1 if len(responses) else 0
     infill, history, refuted, misses, exclude = [], [], [], [], _exclusion([], len(problem.space))
     status, reason, added = "off", "refine.max_rounds = 0: the rounds are off (the proposal is the initial one)", 0
@@ -323,7 +324,7 @@ def refine(responses, models, pareto, optimum, section, problem, full_model):
         added += len(X)
         infill.append(resp)
         data = pd.concat([data, resp.drop(columns=["round", "reason"])], ignore_index=True)
-        hv = _front_hv(data, ref, problem)
+        hv = front_hypervolume(data, ref, problem)
         row.update(designs_simulated=len(data), **_verdict(optimum, resp, proposal_is_new, hv, hv_prev, tol))
         new_refuted = _refuted(X, preds, resp, refuted, k, problem, section, tol)
         misses = [r for r in new_refuted if r["reason"] == "proposal"]  # their neighbourhoods: next round's
@@ -349,7 +350,7 @@ def refine(responses, models, pareto, optimum, section, problem, full_model):
     summary = {"status": status, "reason": reason, "rounds": len(history), "designs_added": int(added), **extra,
                "refuted": [{k: r[k] for k in ("sample_id", "round", "reason")} | {"zone_radius": r["radius"]}
                            for r in refuted],
-               "hypervolume_initial": hv0, "hypervolume_final": _front_hv(data, ref, problem),
+               "hypervolume_initial": hv0, "hypervolume_final": front_hypervolume(data, ref, problem),
                "reference_point": dict(zip(names, map(float, ref))), "reference_rule": rule}
     record = _record(optimum, infill, history, summary, data, responses, models, pareto, problem)
     return infill, history, models, pareto, record
