@@ -13,12 +13,13 @@ repeats the run's walk design for design. Six seeds of the paper study take
 about 20 s, where ``make replicates`` and the default seed take about 13 minutes.
 
     .venv/bin/python benchmarks/walk_replay.py [--config configs/paper.yaml] [--seeds 2025 1 2 3 4 5]
-        [--designs 56] [--best 7170]
+        [--designs 56] [--best 7170] [--set refine.walk_minimax=true]
 
 ``--seeds``: the sample seeds of the run folders (``<run>`` for the config's
 own seed, ``<run>-seed<k>`` for the others, as ``make replicates`` names
 them; ``make all`` and ``make replicates`` first). ``--designs``: the walk's
-budget (default: as many as the run's walk had). ``--best``: the hypervolume
+budget (default: as many as the run's walk had). ``--set``: config overrides for the replay (the run folders are the
+config's own). ``--best``: the hypervolume
 the shares are taken of (default: the config's
 ``replicates.reference_hypervolume``, 7,170 for the paper study: the best
 known front, reference 1.1 x the baseline's full-model f1 / f2).
@@ -37,6 +38,8 @@ def main():
     ap.add_argument("--designs", type=int, help="the walk's budget (default: the run's walk's designs)")
     ap.add_argument("--best", type=float, help="the hypervolume the shares are of (default: the config's "
                     "replicates.reference_hypervolume)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a config override for the replay, e.g. refine.walk_minimax=true (repeatable)")
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
 
@@ -64,7 +67,7 @@ def main():
         for seed in args.seeds:
             name = f"seed {seed}"
             try:
-                cfg = seed_config(args.config, [], seed)
+                cfg = seed_config(args.config, args.set, seed)
                 folder, name = RunFolder(cfg), cfg.run.name
                 # as the run wrote them: a change of the walk's code makes them stale, which is the point
                 responses = folder.read("responses.parquet", current=False)

@@ -131,6 +131,7 @@ refine:                   # adaptive infill between optimize and verify (pipelin
   miss_designs: 2         # designs around a refuted proposal (error above tol_f1 / tol_f2) in the next round
   final_designs: 30       # after the rounds, what is left of max_designs (up to this many): front designs by hypervolume gain, then the regime boundary
   anchor_designs: 56      # kept from max_designs for last (the final picks get what the rounds leave beyond it): a compass search on the full model from the verified front's extremes and knee (pipeline/moo/walk.py)
+  walk_minimax: false     # true: the f2 walker also takes trust-region steps along the kink of the nine side forces (pipeline/moo/minimax.py; README: measured on eleven seeds)
   proposal_stop_probability: 0.2  # the rounds' proposals keep this margin from the regime boundary (predicted stop probability)
   optimism: 1.0           # front designs by the hypervolume gain of their lower confidence bound (prediction - optimism x std)
   refuted_radius: 0.08    # the optimizer avoids this zone around each refuted proposal (Euclidean, unit cube)

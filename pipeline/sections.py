@@ -146,6 +146,9 @@ class RefineSection(_Section):
     # last, within max_designs (kept from final_designs): a compass search on the full model from the verified
     # front's extremes and its knee, each step kept when it adds hypervolume (pipeline.moo.walk); 0: off
     anchor_designs: int = Field(40, ge=0)
+    # the walker from the extreme of an objective that is the largest of per-condition parts (the ISU's f2) also
+    # plans a trust-region minimax step on linear models of the parts (pipeline.moo.minimax), along the kink
+    walk_minimax: bool = False
     # the rounds' proposals keep a predicted stop probability <= this (a margin from the regime boundary); null: none
     proposal_stop_probability: Optional[float] = Field(0.2, ge=0, le=1)
     optimism: float = Field(1.0, ge=0)  # front designs by the hypervolume gain of prediction - optimism x std

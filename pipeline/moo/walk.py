@@ -26,6 +26,7 @@ import numpy as np
 from .fronts import non_dominated
 from .hypervolume import hypervolume
 from .infill import is_new
+from .minimax import minimax_step
 
 #: First step of a continuous coordinate [bound-widths]; doubled after a step that added hypervolume, halved
 #: after one that did not, up to :data:`MAX_STEP`; a coordinate whose step falls below :data:`MIN_STEP` is
@@ -36,6 +37,10 @@ MIN_STEP = FIRST_STEP / 8
 #: Designs each active walker plans per batch (two cores' worth for two walkers; a constant, so the plans do
 #: not depend on the number of processes).
 PER_WALKER = 2
+#: First trust radius of a walker's minimax steps [bound-widths, infinity norm] (``parts``: an objective that is
+#: the largest of smooth parts, :mod:`pipeline.moo.minimax`); twice the step after one that added hypervolume
+#: (up to :data:`MAX_STEP`), halved after one that did not, down to :data:`MIN_STEP`.
+FIRST_RADIUS = 2 * FIRST_STEP
 #: A step adds hypervolume when it adds more than this share of the front's (rounding is no gain).
 MIN_GAIN_SHARE = 1e-9
 
@@ -55,6 +60,7 @@ class _Walker:
     base: int  # row of the walk's table
     directions: list = field(default_factory=list)
     active: bool = True
+    radius: float = 0.0  # the trust radius of its minimax steps (0: none)
 
     def order(self, integer_step):
         """Its directions still worth a step: the one of the largest gain (the pattern move), the untried
@@ -92,15 +98,26 @@ class ExtremeWalk:
         Rows of further walkers' first bases (e.g. the design a selection
         rule chooses on the front), after the extremes' (a row that is
         already a walker's base is skipped).
+    parts : dict, optional
+        Objective index -> ndarray, shape (k, m): the smooth parts whose
+        largest that objective is (the ISU's f2: the peak side force per
+        condition). The walker from that objective's extreme then plans, as
+        the first of its :data:`PER_WALKER` designs of a batch, the
+        trust-region step of :func:`~pipeline.moo.minimax.minimax_step` on the
+        continuous coordinates (the other objectives kept below the reference
+        point), which follows a kink of the maximum (two parts equal) where
+        steps along the coordinates leave it; :meth:`tell` then needs the
+        planned designs' parts.
     """
 
-    def __init__(self, U, F, feasible, ref, integer_step, valid=None, objectives=None, starts=()):
+    def __init__(self, U, F, feasible, ref, integer_step, valid=None, objectives=None, starts=(), parts=None):
         self.U = np.atleast_2d(np.asarray(U, float))
         self.F = np.atleast_2d(np.asarray(F, float))
         self.ok = np.asarray(feasible, bool) & np.all(np.isfinite(self.F), axis=1)
         self.ref = np.asarray(ref, float)
         self.integer_step = np.asarray(integer_step, float)
         self.valid = valid
+        self.parts = {int(j): np.atleast_2d(np.asarray(p, float)) for j, p in (parts or {}).items()}
         self.origin = np.full(len(self.U), -1)  # the walker that planned each row (-1: given)
         self.walkers = []
         front = self._front()
@@ -109,7 +126,7 @@ class ExtremeWalk:
                 break
             best = int(front[np.argmin(self.F[front, j])])
             if best not in [w.base for w in self.walkers]:
-                self.walkers.append(_Walker(j, best, self._directions()))
+                self.walkers.append(_Walker(j, best, self._directions(), radius=FIRST_RADIUS * (j in self.parts)))
         for row in starts:
             if int(row) not in [w.base for w in self.walkers]:
                 self.walkers.append(_Walker(None, int(row), self._directions()))
@@ -162,6 +179,14 @@ class ExtremeWalk:
             if not w.active:
                 continue
             mine = 0
+            u, stalled = self._minimax(w) if w.radius >= MIN_STEP and len(U) < k else (None, False)
+            if u is not None and is_new(u[None], np.vstack([self.U, *U]) if U else self.U)[0]:
+                U.append(u)
+                notes.append({"walker": i, "objective": w.objective, "base": w.base, "var": None,
+                              "step": float(np.abs(u - self.U[w.base]).max()), "direction": None})
+                mine += 1
+            elif u is not None or stalled:
+                w.radius /= 2  # no step the models trust, or one evaluated before: a closer look
             for d in w.order(self.integer_step):
                 if mine == PER_WALKER or len(U) == k:
                     break
@@ -181,11 +206,48 @@ class ExtremeWalk:
                 w.active = False
         return np.array(U).reshape(-1, self.U.shape[1]), notes
 
+    def _minimax(self, w):
+        """The walker's minimax step (:func:`~pipeline.moo.minimax.minimax_step`) on the continuous coordinates
+        and whether its radius is to shrink: a coordinate whose move alone leaves the designs the model can
+        represent (``valid``; the ISU's L1 at L2's limit) is held and the step solved again, and the step is
+        halved until it is valid; (None, True) when the models see no step down, (None, False) while too few
+        neighbours give no models."""
+        free = np.flatnonzero(self.integer_step == 0)
+        P = self.parts[w.objective]
+        ok = self.ok & np.all(np.isfinite(P), axis=1)
+        if not ok[w.base]:
+            return None, False
+        P = np.where(ok[:, None], P, np.nan)
+        others = np.delete(np.arange(self.F.shape[1]), w.objective)  # kept below the reference point
+        base = self.U[w.base]
+        lower, upper = np.maximum(-w.radius, -base[free]), np.minimum(w.radius, 1.0 - base[free])
+        for _ in range(len(free) + 1):
+            delta, predicted = minimax_step(self.U, P, w.base, free, w.radius, lower, upper,
+                                            self.F[:, others], self.ref[others])
+            if delta is None:
+                break
+            blocked = False
+            for c, dc in enumerate(delta):
+                u = base.copy()
+                u[free[c]] += dc
+                if dc != 0 and self.valid is not None and not self.valid(u[None])[0]:
+                    lower[c], upper[c] = (0.0, upper[c]) if dc < 0 else (lower[c], 0.0)
+                    blocked = True
+            if not blocked:
+                break
+        while delta is not None and np.abs(delta).max() >= MIN_STEP:
+            u = base.copy()
+            u[free] = np.clip(u[free] + delta, 0.0, 1.0)
+            if self.valid is None or self.valid(u[None])[0]:
+                return u, False
+            delta = delta / 2
+        return None, not np.isnan(predicted)
+
     def _failed(self, d):
         d.tried, d.gain = True, 0.0
         d.step = d.step / 2 if self.integer_step[d.var] == 0 else 0.0  # an integer level is tried once per base
 
-    def tell(self, U, F, feasible, notes):
+    def tell(self, U, F, feasible, notes, parts=None):
         """The planned designs' objectives: each step's gain over the front before the batch, each walker to its
         best step that added hypervolume (that direction's step doubled, the failed ones' halved).
 
@@ -204,6 +266,9 @@ class ExtremeWalk:
         self.U, self.F = np.vstack([self.U, U]), np.vstack([self.F, F])
         self.ok = np.concatenate([self.ok, ok])
         self.origin = np.concatenate([self.origin, [n["walker"] for n in notes]]).astype(int)
+        for j in self.parts:  # a design without its parts is no neighbour of a minimax step
+            new = np.full((len(U), self.parts[j].shape[1]), np.nan) if parts is None or j not in parts else parts[j]
+            self.parts[j] = np.vstack([self.parts[j], np.atleast_2d(np.asarray(new, float))])
         min_gain = MIN_GAIN_SHARE * max(hv0, 1.0)
         for k, w in enumerate(self.walkers):
             mine = [i for i, n in enumerate(notes) if n["walker"] == k]
@@ -211,7 +276,9 @@ class ExtremeWalk:
                 continue
             for i in mine:
                 d = notes[i]["direction"]
-                if gains[i] > min_gain:
+                if d is None:  # the minimax step
+                    w.radius = min(2 * notes[i]["step"], MAX_STEP) if gains[i] > min_gain else w.radius / 2
+                elif gains[i] > min_gain:
                     d.gain = float(gains[i])
                 else:
                     self._failed(d)
@@ -221,7 +288,11 @@ class ExtremeWalk:
             else:
                 w.base = first + best
                 d = notes[best]["direction"]
-                if self.integer_step[d.var] == 0:
+                if d is None:
+                    for e in w.directions:  # a new base: its bounds and edges are to be found again
+                        if e.step == 0.0 and self.integer_step[e.var] == 0:
+                            e.step, e.tried = FIRST_STEP, False
+                elif self.integer_step[d.var] == 0:
                     d.step = min(2 * abs(notes[best]["step"]), MAX_STEP)
                     for e in w.directions:  # a bound or an edge of the valid designs may lie elsewhere from here
                         if e.step == 0.0 and self.integer_step[e.var] == 0:
