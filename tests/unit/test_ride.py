@@ -14,6 +14,7 @@ from numba import njit
 from pipeline.model import BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN, RideSettings, StudySettings, evaluate_designs, sun2025
 from pipeline.model import ride
 from pipeline.model.ride_scipy import simulate_scipy
+from pipeline.model.damper import damper_coefficients
 
 P = sun2025()
 
@@ -404,3 +405,22 @@ def test_window_readings_repeat_check_shortest_period_and_figures():
         assert list(figures(s)) == list(RESULT_FIELDS)
         np.testing.assert_allclose(list(figures(s).values()), expect, rtol=1e-15)
     assert np.isnan(figs[1]).all()  # a window that does not repeat is not read
+
+
+def test_designs_of_equal_total_orifice_area_are_one_design():
+    """Eq. 31 has the orifices only as n Cz A_z: n orifices of Dz and m of Dz sqrt(n / m) damp alike, so the
+    whole study (every steady state the starts reach, worst reading) gives them the same numbers to the bit
+    of the coefficients. n is the paper's design variable, not an independent one of the model: the
+    design space's front is that of L1, L3, n Dz^2 and Dd (README, the study)."""
+    three = dict(L1=0.5846, L3=0.2009, Dz=3.4725e-3, Dd=11.6238e-3, n=3)
+    two = {**three, "Dz": three["Dz"] * np.sqrt(1.5), "n": 2}
+    c3, c2 = damper_coefficients(three["Dz"], three["Dd"], 3, P), damper_coefficients(two["Dz"], two["Dd"], 2, P)
+    np.testing.assert_allclose(c3, c2, rtol=1e-13)
+    st = StudySettings.grid([20, 120], [1, 3], 0.05, orbit="worst")
+    r = evaluate_designs([three, two], st, P)
+    assert np.all(r.status == "ok")
+    side = r.rides.max_side_force.reshape(2, -1)
+    np.testing.assert_allclose(r.rms[0], r.rms[1], rtol=1e-9)
+    np.testing.assert_allclose(side[0], side[1], rtol=1e-9)
+    np.testing.assert_allclose([r.f1[0], r.f2[0]], [r.f1[1], r.f2[1]], rtol=1e-9)
+    np.testing.assert_array_equal(r.n_orbits[0], r.n_orbits[1])
