@@ -12,6 +12,15 @@ Rosenbrock's method), each judged by the hypervolume its full-model objectives
 add to the verified front. Designs are scaled to the unit cube; an integer
 variable steps by one level with the others held.
 
+A front that runs along a regime boundary has its best designs just short of
+it (the ISU's lowest f1 within 0.005 mm of Dz of the rebound-stop orbit),
+where a step of the search lands past the edge and fails. The walk's last
+designs (``plan(k, edges=True)``, :data:`EDGE_DESIGNS`) bisect, from each
+walker's base, the distance to the nearest design known past an edge along
+each coordinate (a jump beyond the reference point, or a design that failed
+or is infeasible), down to :data:`MIN_EDGE_STEP`, beside the walker's step
+of its largest gain.
+
 The search is a planner: :meth:`ExtremeWalk.plan` returns the next batch of
 designs, the caller evaluates them (on the full model, in parallel) and hands
 the results to :meth:`ExtremeWalk.tell`. It is deterministic: the same results
@@ -41,6 +50,12 @@ PER_WALKER = 2
 #: the largest of smooth parts, :mod:`pipeline.moo.minimax`); twice the step after one that added hypervolume
 #: (up to :data:`MAX_STEP`), halved after one that did not, down to :data:`MIN_STEP`.
 FIRST_RADIUS = 2 * FIRST_STEP
+#: The walk's last designs (of its budget) bisect the steps that crossed an edge: a jump beyond the reference
+#: point, or a design that failed or is infeasible (:meth:`ExtremeWalk.plan` ``edges``), down to
+#: :data:`MIN_EDGE_STEP` [bound-widths]. Locating one edge from a first step to it takes five halvings; twelve
+#: designs give that to two walkers beside their steps of largest gain (README: 4, 8 and 12 measured).
+EDGE_DESIGNS = 12
+MIN_EDGE_STEP = MIN_STEP / 4
 #: A step adds hypervolume when it adds more than this share of the front's (rounding is no gain).
 MIN_GAIN_SHARE = 1e-9
 
@@ -52,6 +67,7 @@ class _Direction:
     step: float  # bound-widths (an integer variable: one level)
     gain: float = 0.0  # the hypervolume its last step added (> 0: a success)
     tried: bool = False
+    edge: float = 0.0  # the distance from the base to the nearest design past an edge this way (0: none known)
 
 
 @dataclass
@@ -162,8 +178,13 @@ class ExtremeWalk:
             step /= 2
         return None
 
-    def plan(self, k):
+    def plan(self, k, edges=False):
         """Up to ``k`` new designs, :data:`PER_WALKER` per active walker (fewer when its directions run out).
+
+        With ``edges`` (the walk's last :data:`EDGE_DESIGNS`), per walker that
+        knows an edge: its step of largest gain, then designs halfway to its
+        known edges (:meth:`_plan_edges`); none when no walker knows one (the
+        caller then plans the compass steps).
 
         Returns
         -------
@@ -172,8 +193,11 @@ class ExtremeWalk:
             Per design: ``walker`` (its index), ``objective`` (the index of the
             objective whose extreme the walker started from, None for a given
             start), ``base`` (row of the walk's table it steps from), ``var``,
-            ``step`` (signed, in the unit cube: bound-widths).
+            ``step`` (signed, in the unit cube: bound-widths), ``edge`` (a
+            bisection of an edge).
         """
+        if edges:
+            return self._plan_edges(k)
         U, notes = [], []
         for i, w in enumerate(self.walkers):
             if not w.active:
@@ -204,6 +228,42 @@ class ExtremeWalk:
                 mine += 1
             if not mine:
                 w.active = False
+        return np.array(U).reshape(-1, self.U.shape[1]), notes
+
+    def _plan_edges(self, k):
+        """Per walker, up to :data:`PER_WALKER` designs: the step of its largest gain first (a walker on its
+        way keeps going), then halfway from its base to the edges known along its continuous directions, the
+        nearest first (none when no edge is known or the edges are located to :data:`MIN_EDGE_STEP`); a walker
+        with neither plans its compass steps."""
+        U, notes = [], []
+        for i, w in enumerate(self.walkers):
+            if not w.active:
+                continue
+            mine = 0
+            wins = [d for d in w.order(self.integer_step)[:1] if d.gain > 0]
+            edges = sorted([d for d in w.directions if d.edge >= 2 * MIN_EDGE_STEP and self.integer_step[d.var] == 0],
+                           key=lambda d: d.edge)
+            if not edges:
+                continue
+            for d in wins + edges:
+                if mine == PER_WALKER or len(U) == k:
+                    break
+                edge = d in edges
+                if edge:
+                    u = self.U[w.base].copy()
+                    u[d.var] = np.clip(u[d.var] + d.sign * d.edge / 2, 0.0, 1.0)
+                    if self.valid is not None and not self.valid(u[None])[0]:
+                        u = None
+                else:
+                    u = self._step(w, d)
+                if u is None or not is_new(u[None], np.vstack([self.U, *U]) if U else self.U)[0]:
+                    if edge:
+                        d.edge = 0.0
+                    continue
+                U.append(u)
+                notes.append({"walker": i, "objective": w.objective, "base": w.base, "var": d.var,
+                              "step": float(u[d.var] - self.U[w.base, d.var]), "direction": d, "edge": edge})
+                mine += 1
         return np.array(U).reshape(-1, self.U.shape[1]), notes
 
     def _minimax(self, w):
@@ -276,19 +336,29 @@ class ExtremeWalk:
                 continue
             for i in mine:
                 d = notes[i]["direction"]
+                crossed = not (ok[i] and np.all(F[i] < self.ref))  # past an edge: another regime, or no design
                 if d is None:  # the minimax step
                     w.radius = min(2 * notes[i]["step"], MAX_STEP) if gains[i] > min_gain else w.radius / 2
+                elif notes[i].get("edge"):
+                    if gains[i] <= min_gain:
+                        d.edge = abs(notes[i]["step"]) if crossed else 0.0
                 elif gains[i] > min_gain:
                     d.gain = float(gains[i])
                 else:
                     self._failed(d)
+                    if crossed and (d.edge == 0.0 or abs(notes[i]["step"]) < d.edge):
+                        d.edge = abs(notes[i]["step"])
             best = max(mine, key=lambda i: gains[i])
             if gains[best] <= min_gain:
                 self._rebase(w)
             else:
                 w.base = first + best
                 d = notes[best]["direction"]
-                if d is None:
+                if d is not None:
+                    self._moved(w, d.var, notes[best]["step"])
+                if d is not None and notes[best].get("edge"):
+                    pass
+                elif d is None:
                     for e in w.directions:  # a new base: its bounds and edges are to be found again
                         if e.step == 0.0 and self.integer_step[e.var] == 0:
                             e.step, e.tried = FIRST_STEP, False
@@ -303,6 +373,13 @@ class ExtremeWalk:
                             e.step, e.tried, e.gain = float(self.integer_step[e.var]), False, 0.0
                     d.gain = float(gains[best])
         return gains
+
+    def _moved(self, w, var, step):
+        """The walker's base moved by ``step`` along ``var``: the edges known along it are that much nearer
+        (or farther); those along the other coordinates are kept, as estimates."""
+        for e in w.directions:
+            if e.var == var and e.edge > 0:
+                e.edge = max(e.edge - e.sign * step, 0.0)
 
     def _rebase(self, w):
         """A walker whose base another step has dominated moves to the dominating design nearest to its base

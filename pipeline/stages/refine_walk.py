@@ -7,7 +7,7 @@ import pandas as pd
 
 from ..moo import verified_front
 from ..moo.selection import make_scalarization
-from ..moo.walk import ExtremeWalk
+from ..moo.walk import EDGE_DESIGNS, ExtremeWalk
 from ..problem import exact_ok, objective_names
 
 
@@ -20,7 +20,10 @@ def walk_extremes(data, first_id, round_no, section, problem, full_model, ref, b
     sample hardly saw, a regime boundary the front runs along): each walker starts at the design with the
     smallest value of one objective and steps along the coordinates (one level of an integer variable),
     keeping a step when its full-model objectives add hypervolume to the verified front. A step to a design
-    the exact limits rule out (the ISU's L2) is shortened without a simulation. With ``refine.walk_minimax``,
+    the exact limits rule out (the ISU's L2) is shortened without a simulation. The last
+    :data:`~pipeline.moo.walk.EDGE_DESIGNS` designs bisect the distance to the edges the steps crossed (a design
+    past the reference point, failed or infeasible: the ISU's lowest f1 sits within 0.005 mm of Dz of a
+    rebound-stop orbit), beside each walker's step of largest gain. With ``refine.walk_minimax``,
     the walker from the extreme of an objective that is the largest of per-condition columns (:func:`max_parts`;
     the ISU's f2) also takes trust-region steps on linear models of those columns
     (:mod:`pipeline.moo.minimax`), which follow the kink where two conditions' values are equal.
@@ -43,7 +46,9 @@ def walk_extremes(data, first_id, round_no, section, problem, full_model, ref, b
     ids = list(data["sample_id"].astype(np.int64))  # per row of the walk's table
     out, k = [], 0
     while k < budget:
-        U, notes = walk.plan(budget - k)
+        U, notes = walk.plan(budget - k, edges=budget - k <= EDGE_DESIGNS)
+        if not len(U) and budget - k <= EDGE_DESIGNS:
+            U, notes = walk.plan(budget - k)
         if not len(U):
             break
         X = natural(U)
@@ -84,4 +89,5 @@ def _reason(note, ids, names, space, span):
         return (f"anchor: walk from the {start}, from sample {ids[note['base']]}, a minimax step of "
                 f"{note['step']:.4g} bound-widths along the kink of its parts")
     step = (f"{note['step'] * span[j]:+.0f} level" if space.integer[j] else f"{note['step']:+.4g} bound-widths")
-    return f"anchor: walk from the {start}, from sample {ids[note['base']]}, {space.names[j]} {step}"
+    edge = ", halfway to the edge past which a step left the front's regime" if note.get("edge") else ""
+    return f"anchor: walk from the {start}, from sample {ids[note['base']]}, {space.names[j]} {step}{edge}"

@@ -11,7 +11,7 @@ import pytest
 from scipy.stats import qmc
 
 from pipeline.moo import hypervolume, non_dominated
-from pipeline.moo.walk import MIN_STEP, ExtremeWalk
+from pipeline.moo.walk import EDGE_DESIGNS, MIN_EDGE_STEP, MIN_STEP, ExtremeWalk
 
 JUMP_AT = 0.8
 REF = np.array([1.1, 1.1])
@@ -31,12 +31,17 @@ def _given():
     return U
 
 
-def _walk(budget, valid=None):
+def _walk(budget, valid=None, edges=False):
+    """The walk as refine runs it (pipeline.stages.refine_walk): with ``edges``, its last EDGE_DESIGNS designs
+    bisect the edges its steps crossed (compass steps when there are none)."""
     U0 = _given()
     walk = ExtremeWalk(U0, _objectives(U0), np.ones(len(U0), bool), REF, np.array([0.0, 0.0, 0.5]), valid=valid)
     planned, spent = [], 0
     while spent < budget:
-        U, notes = walk.plan(budget - spent)
+        last = edges and budget - spent <= EDGE_DESIGNS
+        U, notes = walk.plan(budget - spent, edges=last)
+        if last and not len(U):
+            U, notes = walk.plan(budget - spent)
         if not len(U):
             break
         walk.tell(U, _objectives(U), np.ones(len(U), bool), notes)
@@ -64,9 +69,29 @@ def test_the_walk_extends_both_tails_of_the_front():
 
 def test_the_walk_plans_new_valid_designs_on_the_levels_and_is_deterministic():
     valid = lambda U: U[:, 1] <= 0.9  # a region the model cannot represent
-    U0, U, _ = _walk(40, valid)
-    assert np.all(valid(U)) and np.all((U >= 0) & (U <= 1))
-    assert np.all(np.isin(U[:, 2], LEVELS))
-    every = np.vstack([U0, U])
-    assert len(np.unique(every.round(12), axis=0)) == len(every)  # no design twice
-    np.testing.assert_array_equal(U, _walk(40, valid)[1])
+    for edges in (False, True):
+        U0, U, _ = _walk(40, valid, edges)
+        assert np.all(valid(U)) and np.all((U >= 0) & (U <= 1))
+        assert np.all(np.isin(U[:, 2], LEVELS))
+        every = np.vstack([U0, U])
+        assert len(np.unique(every.round(12), axis=0)) == len(every)  # no design twice
+        np.testing.assert_array_equal(U, _walk(40, valid, edges)[1])
+
+
+def test_the_walks_last_designs_locate_the_edge_its_steps_crossed():
+    """The f2 tail's best design sits just short of the jump at u0 = JUMP_AT (f2 falls towards it): the compass
+    steps stop up to a few of their smallest steps short; the edge phase halves the distance to the design past
+    the jump each time, to within MIN_EDGE_STEP. (Here f2 is flat near the jump, so that is worth less than the
+    compass's last steps at the f1 tail; on the ISU's stop-regime cliff f1 falls 1.1 per mm of Dz up to it.)"""
+    budget = 60
+    U0, U_plain, _ = _walk(budget)
+    _, U_edges, _ = _walk(budget, edges=True)
+    np.testing.assert_array_equal(U_edges[:-EDGE_DESIGNS][: len(U_plain) - EDGE_DESIGNS],
+                                  U_plain[: len(U_plain) - EDGE_DESIGNS])  # the same walk up to its last designs
+
+    def gap(U):
+        F = _objectives(np.vstack([U0, U]))
+        ok = F[:, 1] < 1.0
+        return JUMP_AT - np.vstack([U0, U])[ok][np.argmin(F[ok, 1]), 0]
+
+    assert 0 <= gap(U_edges) <= 2 * MIN_EDGE_STEP < gap(U_plain)
