@@ -234,7 +234,7 @@ class ExtremeWalk:
         """Per walker, up to :data:`PER_WALKER` designs: the step of its largest gain first (a walker on its
         way keeps going), then halfway from its base to the edges known along its continuous directions, the
         nearest first (none when no edge is known or the edges are located to :data:`MIN_EDGE_STEP`); a walker
-        with neither plans its compass steps."""
+        that knows no edge plans nothing (the caller plans compass steps when no walker knows one)."""
         U, notes = [], []
         for i, w in enumerate(self.walkers):
             if not w.active:
@@ -356,8 +356,8 @@ class ExtremeWalk:
                 d = notes[best]["direction"]
                 if d is not None:
                     self._moved(w, d.var, notes[best]["step"])
-                if d is not None and notes[best].get("edge"):
-                    pass
+                if notes[best].get("edge"):
+                    pass  # halfway to an edge: no compass step grows or comes back
                 elif d is None:
                     for e in w.directions:  # a new base: its bounds and edges are to be found again
                         if e.step == 0.0 and self.integer_step[e.var] == 0:

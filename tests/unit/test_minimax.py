@@ -9,6 +9,7 @@ the floor, which is the Pareto set. u2 is an integer variable of two levels that
 import numpy as np
 import pytest
 
+from pipeline.moo import hypervolume
 from pipeline.moo.minimax import minimax_step, simplex_gradients
 from pipeline.moo.walk import MIN_STEP, ExtremeWalk
 
@@ -98,7 +99,7 @@ def test_the_walk_with_parts_goes_down_the_valley_where_the_compass_is_trapped()
     assert f2_start - f2_compass < 0.02
     # ... the minimax steps reach its far end (u1 = 1, f2 = 0.8) to within a fiftieth of its fall
     assert f2_minimax < 0.8 + 0.004
-    assert walk.hypervolume() > hypervolume_of(np.vstack([_given(), U_compass])) + 0.1
+    assert walk.hypervolume() > hypervolume(_objectives(np.vstack([_given(), U_compass])), REF) + 0.1
     # every planned design is new, in the unit cube, on a level
     assert len(np.unique(U_minimax.round(12), axis=0)) == len(U_minimax)
     assert np.all((U_minimax >= 0) & (U_minimax <= 1)) and set(U_minimax[:, 2]) <= {0.0, 1.0}
@@ -113,12 +114,6 @@ def test_a_coordinate_blocked_by_the_valid_designs_is_held_not_the_whole_step():
     U, _ = _walk(30, parts=True, valid=valid)
     assert np.all(valid(U))
     assert _objectives(U)[:, 1].min() < 1.0 - 0.2 * 0.2 + 4 * MIN_STEP
-
-
-def hypervolume_of(U):
-    from pipeline.moo import hypervolume
-
-    return hypervolume(_objectives(U), REF)
 
 
 def test_max_parts_finds_the_columns_an_objective_is_the_maximum_of():
