@@ -19,6 +19,13 @@ Conventions
   everywhere).
 - ``evaluate`` never returns a silent NaN: a design the model cannot represent
   has ``status`` "failed" with a ``reason`` and a ``message``.
+- A problem whose model depends on the designs only through fewer quantities
+  than its variables may name them as ``features`` (:class:`Features`): the
+  metamodels are then fitted on those (``fit.inputs``), the design space the
+  optimizer searches and the user reads stays the variables. The ISU's
+  orifices enter the model only as their total area (MODEL.md Eq. 31: n Cz
+  A_z), so its metamodels see L1, L3, the diameter of two orifices of that
+  area and Dd.
 """
 from __future__ import annotations
 
@@ -200,6 +207,37 @@ class Composition:
         return np.asarray(self.function(np.asarray(values, dtype=float)), dtype=float)
 
 
+@dataclass(frozen=True)
+class Features:
+    """Quantities of a design that the full model depends on it only through: the metamodels' inputs.
+
+    ``function`` maps designs (n, d) in natural units to features (n, k)
+    (picklable: a module-level class or function, as stored metamodels keep
+    it); ``lower`` / ``upper`` bound each feature over the design space (the
+    metamodels scale their inputs to the unit cube with them).
+    """
+
+    names: tuple
+    lower: tuple
+    upper: tuple
+    function: Callable[[np.ndarray], np.ndarray] = field(compare=False)
+    description: str = ""
+
+    def __post_init__(self):
+        if not len(self.names) == len(self.lower) == len(self.upper):
+            raise ValueError(f"features {self.names}: one lower and one upper bound each")
+        for k, lo, hi in zip(self.names, self.lower, self.upper):
+            if not lo < hi:
+                raise ValueError(f"feature {k}: lower bound {lo} must be below upper bound {hi}")
+
+    def __call__(self, X):
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        Z = np.asarray(self.function(X), dtype=float)
+        if Z.shape != (len(X), len(self.names)):
+            raise ValueError(f"features {self.names} of {len(X)} designs: got shape {Z.shape}")
+        return Z
+
+
 @dataclass
 class Evaluation:
     """What :meth:`Problem.evaluate` returns for a batch.
@@ -246,6 +284,11 @@ class Problem(Protocol):
     def evaluate(self, X, sample_ids, verify=False) -> Evaluation:
         """The full model on a batch of designs (picklable, run in a worker); ``verify``: the verify stage's
         batch, to which a problem may add its ``verify_columns`` (the ISU: both readings from one run)."""
+
+
+def problem_features(problem) -> Optional[Features]:
+    """The problem's :class:`Features` (the metamodels' inputs), or None when it names none."""
+    return getattr(problem, "features", None)
 
 
 def objective_names(problem) -> tuple:

@@ -74,6 +74,9 @@ class FitSection(_Section):
     log_responses: bool = False  # fit log(y) (positive responses spanning decades)
     # how gp_regimes / gp_composed read their regimes: the likelier one's value, or the probability-weighted mean
     regime_reading: Literal[REGIME_READINGS] = "likeliest"
+    # the metamodels' inputs: the problem's features of a design where it names them (the quantities the model
+    # depends on it through: the ISU's L1, L3, Dz sqrt(n / 2), Dd), or the design variables themselves
+    inputs: Literal["features", "design"] = "features"
     n_jobs: int = Field(2, ge=1)  # processes for the response groups (same results for any value)
     seed: int = 2025
 

@@ -56,7 +56,9 @@ import pandas as pd
 
 from ..errors import StageError
 from ..jsonable import jsonable
+from ..problem import problem_features
 from . import COMPOSED, Composition, SurrogateFitError, make_surrogate, shared_fits
+from .featured import OnFeatures
 from .training_data import (MIN_ROWS, MIN_TEST_ROWS, ResponseData, condition_data, fitted_responses,  # noqa: F401
                             response_data, split_designs, usable_designs)  # (the fit stage's API, re-exported)
 
@@ -121,11 +123,16 @@ def _json(obj):
 
 
 def _new(name, response, section, problem):
+    """An unfitted candidate; on the problem's features (:class:`~.featured.OnFeatures`) with ``fit.inputs``
+    "features" when the problem names them."""
     comp = problem.composition(response) if name in COMPOSED else None
     composition = None if comp is None else Composition(response, comp.prefix.rstrip("_"), comp.function)
-    return make_surrogate(name, problem.space.lower, problem.space.upper, seed=section.seed,
-                          log_response=section.log_responses,
-                          composition=composition, regime_reading=section.regime_reading)
+    features = problem_features(problem) if section.inputs == "features" else None
+    lower, upper = (problem.space.lower, problem.space.upper) if features is None else (features.lower,
+                                                                                       features.upper)
+    model = make_surrogate(name, lower, upper, seed=section.seed, log_response=section.log_responses,
+                           composition=composition, regime_reading=section.regime_reading)
+    return model if features is None else OnFeatures(model, features)
 
 
 class _Candidate:

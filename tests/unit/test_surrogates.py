@@ -153,7 +153,9 @@ def synthetic_responses(n=80, n_failed=12, seed=5):
 
 
 def section(**kw):
-    base = dict(candidates=["quadratic", "rbf"], responses=["f1", "f2"], test_fraction=0.25, cv_folds=4, seed=3)
+    # the synthetic responses are functions of the five variables, not of the ISU's features (n Dz^2)
+    base = dict(candidates=["quadratic", "rbf"], responses=["f1", "f2"], test_fraction=0.25, cv_folds=4, seed=3,
+                inputs="design")
     return FitSection(**{**base, **kw})
 
 

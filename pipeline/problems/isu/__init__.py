@@ -18,6 +18,7 @@ from ...model.parameters import BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN
 from ...model.study import CONSTRAINT_RESPONSE, OBJECTIVES, RESPONSES, crank_length_of, evaluate_designs
 from ...problem import Composition, DesignSpace, Evaluation, Limit, Response, Variable
 from .config import DesignSpaceSection, ModelSection, StudySection, TerrainSection, TrajectoriesSection
+from .features import orifice_features
 from .frames import READING_COLUMNS, study_frames, verify_frames
 
 #: Variable -> (unit, display label, factor to the label's unit).
@@ -86,6 +87,7 @@ class IsuSine:
         self.space = DesignSpace([Variable(k, *getattr(ds, k), unit=u, integer=(k == "n"), label=lab, scale=f)
                                   for k, (u, lab, f) in _DISPLAY.items()])
         self.lower, self.upper = self.space.lower, self.space.upper
+        self.features = orifice_features(self.space)
         self.objectives = tuple(_response(o) for o in OBJECTIVES)
         self.responses = tuple(_response(r) for r in RESPONSES)
         s = self.study

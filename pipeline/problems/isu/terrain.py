@@ -39,6 +39,7 @@ from ...model.parameters import BASELINE_DESIGN, PAPER_OPTIMUM_DESIGN
 from ...model.study import crank_length_of
 from ...problem import Composition, DesignSpace, Evaluation, Limit, Response, Variable
 from .config import DesignSpaceSection, ModelSection, StudySection, TerrainSection
+from .features import orifice_features
 
 #: Variable -> (unit, display label, factor to the label's unit), as the sinusoid problem's.
 _DISPLAY = {"L1": ("m", "L1 [m]", 1.0), "L3": ("m", "L3 [m]", 1.0), "Dz": ("m", "Dz [mm]", 1e3),
@@ -115,6 +116,7 @@ class IsuTerrain:
         self.space = DesignSpace([Variable(k, *getattr(ds, k), unit=u, integer=(k == "n"), label=lab, scale=f)
                                   for k, (u, lab, f) in _DISPLAY.items()])
         self.lower, self.upper = self.space.lower, self.space.upper
+        self.features = orifice_features(self.space)  # the same damper: n and Dz only as n Dz^2 (MODEL.md Eq. 31)
         self.objectives = OBJECTIVES
         self.responses = OBJECTIVES
         s = self.settings
