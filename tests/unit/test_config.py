@@ -27,6 +27,8 @@ def test_shipped_configs_validate():
     ({"design_space": {"L1": [0.6, 0.3]}}, ["design_space", "L1", "0.6", "below", "0.3"]),
     ({"fit": {"candidates": ["krig"]}}, ["fit.candidates.0='krig'", "kriging"]),
     ({"fit": {"criterion": "mae"}}, ["fit.criterion='mae'", "r2"]),
+    ({"fit": {"inputs": "area"}}, ["fit.inputs='area'", "features", "design"]),
+    ({"optimize": {"restarts": 0}}, ["optimize.restarts=0", "greater than or equal to 1"]),
     ({"model": {"eos": "vdw"}}, ["model.eos='vdw'", "bb"]),
     ({"model": {"parameters": {"V_nii": 1e-3}}}, ["V_nii", "V_ni"]),
     ({"model": {"parameters": {"V_ni": -1}}}, ["V_ni=-1", "> 0"]),

@@ -6,7 +6,7 @@ n Dz^2 are one design (``tests/unit/test_ride.py``). A metamodel of the five
 variables has to learn that from a sample that sees each physical design on
 one level of n only; on these features it is 4-D. Measured on the paper
 study (fitted on one seed's 380 samples, scored on five other seeds' 1,900):
-the median error near the front falls 3-8 fold (README, *The study*).
+the median error near the front falls 2.8- to 8-fold (README, *The study*).
 """
 from __future__ import annotations
 
