@@ -95,6 +95,7 @@ fit:
   final_hyperparameters: fixed  # the selected model refit on all designs: fixed | warm | search
   log_responses: false
   regime_reading: likeliest  # gp_regimes / gp_composed read the likelier regime's value, or the probability-weighted mean: expected
+  inputs: features        # the metamodels see L1, L3, Dz sqrt(n / 2), Dd (n and Dz enter the model only as n Dz^2, Eq. 31) | design: the five variables
   n_jobs: 2               # processes: f1 and max_rms (the RMS Krigings) beside f2 (same results for any value)
   seed: 2025
 
@@ -107,6 +108,7 @@ sensitivity:
 optimize:
   pop_size: 100
   n_gen: 200
+  restarts: 3             # NSGA-II runs pooled (the others from random populations, seeds seed + 1, ...): one run misses a branch of the front about half the time
   seed: 2025
   selection: knee         # knee | weighted | f1_bound | f2_bound
   weights: [0.5, 0.5]

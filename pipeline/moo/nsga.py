@@ -87,6 +87,53 @@ def run_nsga2(study, section, start=None, n_gen=None):
     return pop.get("X"), pop.get("F"), pop.get("G"), stats
 
 
+def pooled_nsga2(study, section, start=None, n_gen=None):
+    """NSGA-II ``section.restarts`` times, the final populations pooled; returns (X, F, G, stats) as
+    :func:`run_nsga2`.
+
+    The first run starts from ``start`` (the refine rounds' last front) with
+    ``n_gen`` generations; the others from random populations (seeds
+    ``seed + 1``, ...) with ``section.n_gen``. A front with branches is
+    missed by one run about as often as it is found: the ISU's low-f2 tail,
+    at Dd's lower bound with L1 at the L2 limit and L3 at its bound, was in
+    5 of 10 seeded runs of 100 x 200 on one run's final metamodels (README).
+    When the pooled feasible front has more than ``pop_size`` designs, only
+    ``pop_size`` of them are returned, chosen by NSGA-II's survival (pymoo's
+    rank and crowding with the pruning crowding distance, recomputed after
+    each removal: the extremes kept, the most crowded dropped one by one;
+    the distance computed once leaves gaps where the runs' fronts overlap),
+    without the dominated rows, which the thinning would
+    otherwise lift onto the front; so the next round starts from a front of
+    the usual size.
+    """
+    runs = [run_nsga2(study, section, start=start, n_gen=n_gen)]
+    for r in range(1, int(getattr(section, "restarts", 1))):
+        runs.append(run_nsga2(study, section.model_copy(update={"seed": int(section.seed) + r})))
+    if len(runs) == 1:
+        return runs[0]
+    X, F, G = (np.vstack([run[k] for run in runs]) for k in range(3))
+    keep = np.arange(len(X))
+    idx, feasible = extract_front(X, F, G)
+    if feasible and len(idx) > section.pop_size:
+        keep = idx[_crowding_survivors(X[idx], F[idx], section.pop_size, section.seed)]
+    stats = {**runs[0][3], "restarts": len(runs), "n_evals": sum(run[3]["n_evals"] for run in runs),
+             "runs": [{k: v for k, v in run[3].items() if k != "time_s"} for run in runs],
+             "time_s": round(sum(run[3]["time_s"] for run in runs), 3)}
+    return X[keep], F[keep], G[keep], stats
+
+
+def _crowding_survivors(X, F, n, seed):
+    """Rows of the front ``F`` that NSGA-II's survival keeps when it must drop all but ``n``."""
+    from pymoo.algorithms.moo.nsga2 import RankAndCrowding
+    from pymoo.core.population import Population
+
+    survival = RankAndCrowding(crowding_func="pcd")  # pruning: the crowding recomputed after each removal
+    survival.filter_infeasible = False  # every row is feasible (and no problem is needed to say so)
+    pop = Population.new(X=np.asarray(X, float), F=np.asarray(F, float))
+    return np.sort(np.asarray(survival.do(None, pop, n_survive=int(n), return_indices=True,
+                                          random_state=np.random.default_rng(int(seed))), int))
+
+
 def extract_front(X, F, G):
     """The feasible non-dominated points, or the least-infeasible front.
 
@@ -119,6 +166,6 @@ def optimistic_front(models, section, problem, start, n_gen, exclude=None, optim
         The front's designs and their bounds, feasible on the predicted constraints.
     """
     study = SurrogateStudy(models, problem, exclude=exclude, optimism=optimism)
-    X, F, G, _ = run_nsga2(study, section, start=start, n_gen=n_gen)
+    X, F, G, _ = pooled_nsga2(study, section, start=start, n_gen=n_gen)
     idx, feasible = extract_front(X, F, G)
     return (X[idx], F[idx]) if feasible else (X[:0], F[:0])

@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..jsonable import jsonable
-from .nsga import extract_front, run_nsga2
+from .nsga import extract_front, pooled_nsga2
 from .polish import polish
 from .predicted import SurrogateStudy, violation
 from .selection import make_scalarization
@@ -91,7 +91,7 @@ def optimize(models, section, problem, start=None, n_gen=None, exclude=None, max
     problem : Problem
         The design space, the objectives, the limits.
     start, n_gen : optional
-        NSGA-II's first designs and generations (:func:`run_nsga2`; the
+        NSGA-II's first designs and generations (:func:`~pipeline.moo.nsga.pooled_nsga2`; the
         refine stage's reoptimisations start from the last front).
     exclude, max_stop_probability : optional
         Refuted designs and the radii of their zones, a margin from the regime
@@ -110,7 +110,7 @@ def optimize(models, section, problem, start=None, n_gen=None, exclude=None, max
         least-infeasible one.
     """
     study = SurrogateStudy(models, problem, exclude=exclude, max_stop_probability=max_stop_probability)
-    X, F, G, stats = run_nsga2(study, section, start=start, n_gen=n_gen)
+    X, F, G, stats = pooled_nsga2(study, section, start=start, n_gen=n_gen)
     idx, feasible_found = extract_front(X, F, G)
     Xf = X[idx]
     pareto = _frame(study, Xf)

@@ -26,7 +26,8 @@ from pipeline.model.parameters import DESIGN_VARIABLES, sun2025
 from pipeline.model.study import crank_length_of
 from pipeline.stages import StageError
 from pipeline.moo import Scalarization
-from pipeline.moo.nsga import make_repair
+from pipeline.moo.nsga import extract_front, make_repair, pooled_nsga2, run_nsga2
+from pipeline.moo.predicted import SurrogateStudy
 from pipeline.moo.optimum import optimize
 
 CFG = parse_config({"optimize": {"pop_size": 60, "n_gen": 100, "seed": 11}})
@@ -283,6 +284,27 @@ def test_same_seed_same_result():
     assert o1 == o2
     p3, _ = optimize(models(), section(pop_size=24, n_gen=20, seed=12), CTX)
     assert not p1[["L1", "L3"]].equals(p3[["L1", "L3"]])
+
+
+def test_pooled_runs_keep_every_runs_extremes_in_a_front_of_the_usual_size():
+    sec = section(pop_size=24, n_gen=20, restarts=3)
+    study = SurrogateStudy(models(), CTX)
+    X, F, G, stats = pooled_nsga2(study, sec)
+    idx, feasible = extract_front(X, F, G)
+    assert feasible and len(idx) <= 24
+    runs = [run_nsga2(study, sec.model_copy(update={"seed": 11 + r})) for r in range(3)]
+    fronts = []
+    for Xr, Fr, Gr, _ in runs:
+        ir, _ = extract_front(Xr, Fr, Gr)
+        fronts.append(Fr[ir])
+        assert np.all(F[idx].min(axis=0) <= Fr[ir].min(axis=0))  # no run's best f1 or f2 is lost
+    assert sum(len(f) for f in fronts) > 24 and len(idx) == 24  # thinned to pop_size
+    assert stats["restarts"] == 3 and stats["n_evals"] == sum(r[3]["n_evals"] for r in runs)
+    assert [r["seed"] for r in stats["runs"]] == [11, 12, 13]
+    # one run is NSGA-II itself
+    one, ref = pooled_nsga2(study, section(pop_size=24, n_gen=20, restarts=1)), runs[0]
+    np.testing.assert_array_equal(one[0], ref[0])
+    np.testing.assert_array_equal(one[1], ref[1])
 
 
 def test_missing_objective_metamodel_says_what_to_do():
