@@ -15,23 +15,15 @@ import joblib
 import numpy as np
 import pytest
 
-from pipeline.config import FitSection, parse_config
+from pipeline.config import FitSection
 from pipeline.problem import Features, problem_features
-from pipeline.problems import problem_of
 from pipeline.surrogates import make_surrogate
 from pipeline.surrogates.featured import OnFeatures
 from pipeline.surrogates.fitting import _new
 
-CTX = problem_of(parse_config({}))
-LO, HI = CTX.lower, CTX.upper
+from test_surrogates import CTX, HI, LO, designs  # random designs in the paper's bounds, n integer
+
 FEATURES = CTX.features
-
-
-def designs(n, seed):
-    rng = np.random.default_rng(seed)
-    X = LO + rng.random((n, 5)) * (HI - LO)
-    X[:, 4] = rng.integers(int(LO[4]), int(HI[4]) + 1, n)
-    return X
 
 
 def of_area(X):

@@ -71,7 +71,9 @@ def responses(n=320, seed=3):
 
 
 def section(**kw):
-    base = dict(candidates=["gp_composed", "gp"], responses=["f1", "max_rms"], test_fraction=0.25, cv_folds=4, seed=3)
+    # the synthetic conditions are functions of the five variables, not of the ISU's features (n Dz^2)
+    base = dict(candidates=["gp_composed", "gp"], responses=["f1", "max_rms"], test_fraction=0.25, cv_folds=4, seed=3,
+                inputs="design")
     return FitSection(**{**base, **kw})
 
 

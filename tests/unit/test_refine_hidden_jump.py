@@ -31,7 +31,8 @@ KNOWN = 0.15  # the known stop regime: u_Dz below this
 JUMP = 2.0
 
 CONFIG = {
-    "fit": {"candidates": ["gp_regimes"], "responses": ["f1", "f2"], "cv_folds": 3, "n_jobs": 1},
+    # the bowls are functions of the five variables, not of the ISU's features (n Dz^2): fit on the design
+    "fit": {"candidates": ["gp_regimes"], "responses": ["f1", "f2"], "cv_folds": 3, "n_jobs": 1, "inputs": "design"},
     "optimize": {"pop_size": 40, "n_gen": 60},
     "refine": {"max_rounds": 8, "batch_size": 6, "boundary_designs": 0, "max_designs": 48, "n_gen": 30,
                "n_jobs": 1},
