@@ -107,7 +107,7 @@ def pooled_nsga2(study, section, start=None, n_gen=None):
     the usual size.
     """
     runs = [run_nsga2(study, section, start=start, n_gen=n_gen)]
-    for r in range(1, int(getattr(section, "restarts", 1))):
+    for r in range(1, int(section.restarts)):
         runs.append(run_nsga2(study, section.model_copy(update={"seed": int(section.seed) + r})))
     if len(runs) == 1:
         return runs[0]
