@@ -108,7 +108,7 @@ sensitivity:
 optimize:
   pop_size: 100
   n_gen: 200
-  restarts: 3             # NSGA-II runs from scratch pooled (seeds seed, seed + 1, ...): one run misses a branch of the front about half the time; the refine rounds' runs from the last front stay one
+  restarts: 3             # NSGA-II runs pooled (the others from random populations, seeds seed + 1, ...): one run misses a branch of the front about half the time
   seed: 2025
   selection: knee         # knee | weighted | f1_bound | f2_bound
   weights: [0.5, 0.5]

@@ -105,8 +105,8 @@ class SensitivitySection(_Section):
 class OptimizeSection(_Section):
     pop_size: int = Field(100, ge=4)
     n_gen: int = Field(200, ge=1)
-    # NSGA-II runs from scratch pooled (pipeline.moo.nsga.pooled_nsga2; seeds seed, seed + 1, ...): one run misses
-    # a branch of the front about half the time; a run from given designs (the refine rounds) stays one run
+    # NSGA-II runs pooled (pipeline.moo.nsga.pooled_nsga2): the first from the given start, the others from random
+    # populations (seeds seed + 1, ...); one run misses a branch of the front about half the time
     restarts: int = Field(3, ge=1)
     seed: int = 2025
     # knee | weighted | <objective>_bound (pipeline.moo.selection; checked against the problem's objectives)

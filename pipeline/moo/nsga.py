@@ -91,13 +91,9 @@ def pooled_nsga2(study, section, start=None, n_gen=None):
     """NSGA-II ``section.restarts`` times, the final populations pooled; returns (X, F, G, stats) as
     :func:`run_nsga2`.
 
-    Only a run from scratch is pooled (``start`` None: the optimize stage):
-    the runs start from random populations (seeds ``seed``, ``seed + 1``,
-    ...). A run from given designs (the refine rounds, from the last front)
-    is one run: NSGA-II keeps a front's extremes, so the branches the pooled
-    runs found stay, and pooling every round's two runs (the predicted and
-    the optimistic front) made refine two to four times slower (README,
-    *The study*). A front with branches is
+    The first run starts from ``start`` (the refine rounds' last front) with
+    ``n_gen`` generations; the others from random populations (seeds
+    ``seed + 1``, ...) with ``section.n_gen``. A front with branches is
     missed by one run about as often as it is found: the ISU's low-f2 tail,
     at Dd's lower bound with L1 at the L2 limit and L3 at its bound, was in
     5 of 10 seeded runs of 100 x 200 on one run's final metamodels (README).
@@ -111,7 +107,7 @@ def pooled_nsga2(study, section, start=None, n_gen=None):
     the usual size.
     """
     runs = [run_nsga2(study, section, start=start, n_gen=n_gen)]
-    for r in range(1, int(section.restarts) if start is None else 1):
+    for r in range(1, int(section.restarts)):
         runs.append(run_nsga2(study, section.model_copy(update={"seed": int(section.seed) + r})))
     if len(runs) == 1:
         return runs[0]

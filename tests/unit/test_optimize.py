@@ -305,11 +305,6 @@ def test_pooled_runs_keep_every_runs_extremes_in_a_front_of_the_usual_size():
     one, ref = pooled_nsga2(study, section(pop_size=24, n_gen=20, restarts=1)), runs[0]
     np.testing.assert_array_equal(one[0], ref[0])
     np.testing.assert_array_equal(one[1], ref[1])
-    # a run from given designs (a refine round, from the last front) is not pooled
-    start = X[idx[:10]]
-    warm, ref = pooled_nsga2(study, sec, start=start, n_gen=5), run_nsga2(study, sec, start=start, n_gen=5)
-    np.testing.assert_array_equal(warm[0], ref[0])
-    assert "restarts" not in warm[3]
 
 
 def test_missing_objective_metamodel_says_what_to_do():
