@@ -80,6 +80,25 @@ class SurrogateStudy:
             raise StageError(f"metamodel {name!r} returned {y.shape[0]} values for {X.shape[0]} designs")
         return y
 
+    def _predict_objective(self, name, X):
+        """(prediction, stop probability or None, std or None) of objective ``name`` at ``X``: one pass of a
+        metamodel that gives them together (``predict_with_regime``, ``predict_mean_std``), the std only
+        with ``optimism``."""
+        model, n = self.models[name], len(X)
+        joint = getattr(model, "predict_with_regime", None)
+        if callable(joint):
+            y, p, std = joint(X, with_std=bool(self.optimism))
+        elif self.optimism and callable(getattr(model, "predict_mean_std", None)):
+            (y, std), p = model.predict_mean_std(X), None
+        else:
+            y, p = model.predict(X), None
+            std = model.predict_std(X) if self.optimism and callable(getattr(model, "predict_std", None)) else None
+        y = np.asarray(y, dtype=float).reshape(-1)
+        if y.shape[0] != n:
+            raise StageError(f"metamodel {name!r} returned {y.shape[0]} values for {n} designs")
+        return (y, None if p is None else np.asarray(p, float).reshape(-1),
+                None if std is None else np.asarray(std, float).reshape(-1))
+
     def evaluate(self, X):
         """Predictions at designs ``X``.
 
@@ -98,12 +117,13 @@ class SurrogateStudy:
             the regime margin, in this order).
         """
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        out = {name: self._predict(name, X) for name in self.names}
-        if self.optimism:
-            for name in self.names:
-                std = getattr(self.models[name], "predict_std", None)
-                if std is not None:
-                    out[name] = out[name] - self.optimism * np.asarray(std(X), float).reshape(-1)
+        out, p_stop = {}, None
+        for name in self.names:
+            out[name], p, std = self._predict_objective(name, X)
+            if self.models[name] is self.classifier:
+                p_stop = p  # the regime margin's probability from the same pass
+            if self.optimism and std is not None:
+                out[name] = out[name] - self.optimism * std
         cols = []
         for lim in self.limits:
             out[lim.name] = self._predict(lim.name, X)
@@ -116,7 +136,7 @@ class SurrogateStudy:
         if self.exclude is not None:
             cols.append(exclusion(self.space.to_unit(X), *self.exclude)[:, None])
         if self.classifier is not None:
-            p = np.asarray(self.classifier.predict_proba_regime(X), float).reshape(-1)
+            p = p_stop if p_stop is not None else np.asarray(self.classifier.predict_proba_regime(X), float).reshape(-1)
             cols.append((p - self.max_stop_probability)[:, None])
         G = np.hstack(cols) if cols else np.zeros((len(X), 0))
         bad = ~np.all([np.isfinite(out[name]) for name in self.names], axis=0)

@@ -15,7 +15,8 @@ import numpy as np
 from sklearn.base import BaseEstimator
 
 #: The metamodel methods whose first argument is designs (mapped to the features before the call).
-_DESIGN_METHODS = ("predict", "predict_std", "predict_proba_regime", "predict_conditions", "regime_predictions")
+_DESIGN_METHODS = ("predict", "predict_std", "predict_mean_std", "predict_proba_regime", "predict_with_regime",
+                   "predict_conditions", "regime_predictions")
 
 
 class OnFeatures(BaseEstimator):

@@ -36,7 +36,7 @@ import warnings
 
 import numpy as np
 
-from .base import Surrogate, SurrogateFitError
+from .base import PREDICT_CHUNK, Surrogate, SurrogateFitError, blas_limit
 
 GP_NU = 2.5  # Matern smoothness: twice differentiable responses, less rigid than the squared exponential
 GP_LENGTH_START = 1.0  # initial length scale of every input [bound-widths]
@@ -189,16 +189,36 @@ class GPSurrogate(Surrogate):
         gp = self.gp_
         return gp.kernel_.k1(U, gp.X_train_) @ gp.alpha_
 
-    def predict_std(self, X):
-        """Predictive standard deviation at ``X`` (n, d), natural units -> ndarray, shape (n,).
+    def _mean_std(self, U):
+        # GaussianProcessRegressor.predict(U, return_std=True) from the fitted attributes, the same operations
+        # (so the same values), with the kernel between U and the training designs computed once for both
+        from scipy.linalg import solve_triangular
+
+        gp = self.gp_
+        K = gp.kernel_.k1(U, gp.X_train_)
+        V = solve_triangular(gp.L_, K.T, lower=True, check_finite=False)
+        var = gp.kernel_.diag(U).copy()  # the white noise included, as scikit-learn's predictive variance
+        var -= np.einsum("ij,ji->i", V.T, V)
+        return K @ gp.alpha_, np.sqrt(np.maximum(var, 0.0))  # negative variances (round-off) clipped to 0
+
+    def predict_mean_std(self, X):
+        """Prediction and predictive standard deviation at ``X`` (n, d), natural units, in one pass ->
+        (ndarray (n,), ndarray (n,)): :meth:`predict` and :meth:`predict_std`, the kernel computed once.
 
         With ``log_response`` the deviation of log(y) times the predicted y
         (first order).
         """
         self._check_fitted()
         U = self._scale(X)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # "predicted variances smaller than 0": clipped to 0 by sklearn
-            mean, std = self.gp_.predict(U, return_std=True)
-        s = self.y_std_ * std
-        return np.exp(self.y_mean_ + self.y_std_ * mean) * s if self.log_response else s
+        z, s = np.empty(len(U)), np.empty(len(U))
+        with blas_limit():
+            for i in range(0, len(U), PREDICT_CHUNK):
+                z[i:i + PREDICT_CHUNK], s[i:i + PREDICT_CHUNK] = self._mean_std(U[i:i + PREDICT_CHUNK])
+        t = self.y_mean_ + self.y_std_ * z
+        s = self.y_std_ * s
+        return (np.exp(t), np.exp(t) * s) if self.log_response else (t, s)
+
+    def predict_std(self, X):
+        """Predictive standard deviation at ``X`` (n, d), natural units -> ndarray, shape (n,)
+        (:meth:`predict_mean_std`)."""
+        return self.predict_mean_std(X)[1]

@@ -143,8 +143,10 @@ class _RegimeModel:
 
     def regime_predictions(self, X, with_std=False):
         """(calm, stop, P(stop), std calm, std stop), each (n,); one model: stop = calm, P = 0; stds None."""
-        values = [m.predict(X) for m in self.models]
-        stds = [m.predict_std(X) for m in self.models] if with_std else [None, None]
+        if with_std:
+            values, stds = zip(*(m.predict_mean_std(X) for m in self.models))
+        else:
+            values, stds = [m.predict(X) for m in self.models], [None, None]
         p = np.zeros(len(X)) if self.classifier is None else self.classifier.predict_proba(X)
         return values[0], values[-1], p, stds[0], stds[-1]
 
@@ -216,25 +218,25 @@ class _RegimeBase(Surrogate):
         self.n_train_ = len(y)
         return self
 
-    def predict(self, X):
+    def predict_with_regime(self, X, with_std=False):
+        """:meth:`predict`, :meth:`predict_proba_regime` and (``with_std``) :meth:`predict_std` at ``X`` (n, d)
+        in one pass -> (ndarray (n,), ndarray (n,), ndarray (n,) or None): the optimizer asks for all of
+        them at every population, and each is a pass over every Kriging and classifier of the model."""
         self._check_fitted()
         self._scale(X)
         with blas_limit():
-            return self._predict_parts(np.asarray(X, dtype=float), with_std=False)[0]
+            return self._predict_parts(np.asarray(X, dtype=float), with_std=bool(with_std))
+
+    def predict(self, X):
+        return self.predict_with_regime(X)[0]
 
     def predict_std(self, X):
         """Predictive standard deviation at ``X`` (n, d) -> (n,) (mixture of the regimes' deviations)."""
-        self._check_fitted()
-        self._scale(X)
-        with blas_limit():
-            return self._predict_parts(np.asarray(X, dtype=float), with_std=True)[2]
+        return self.predict_with_regime(X, with_std=True)[2]
 
     def predict_proba_regime(self, X):
         """Probability that the design at ``X`` (n, d) is in the stop regime -> (n,) (0 without a classifier)."""
-        self._check_fitted()
-        self._scale(X)
-        with blas_limit():
-            return self._predict_parts(np.asarray(X, dtype=float), with_std=False)[1]
+        return self.predict_with_regime(X)[1]
 
 
 class RegimeGPSurrogate(_RegimeBase):

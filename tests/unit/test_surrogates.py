@@ -394,3 +394,44 @@ def test_regime_readings_likeliest_takes_one_regimes_value_expected_mixes_them()
 def test_the_fast_krigings_mean_is_scikit_learns(smooth_fits):
     m = smooth_fits["gp"]
     np.testing.assert_allclose(m.predict(X_TEST), m.y_mean_ + m.y_std_ * m.gp_.predict(unit(X_TEST)), rtol=1e-12)
+
+
+def test_the_fast_krigings_deviation_is_scikit_learns_and_one_pass_gives_both(smooth_fits):
+    m = smooth_fits["gp"]
+    mean, std = m.gp_.predict(unit(X_TEST), return_std=True)
+    y, s = m.predict_mean_std(X_TEST)
+    np.testing.assert_allclose(s, m.y_std_ * std, rtol=1e-10)
+    np.testing.assert_array_equal(y, m.predict(X_TEST))
+    np.testing.assert_array_equal(s, m.predict_std(X_TEST))
+
+
+@pytest.mark.parametrize("reading", ["likeliest", "expected"])
+def test_a_regime_models_one_pass_gives_its_prediction_probability_and_deviation(reading):
+    """predict_with_regime, the optimizer's one call, equals predict, predict_proba_regime and predict_std."""
+    y, on = two_regimes(X_TRAIN_BIG)
+    m = make_surrogate("gp_regimes", LO, HI, seed=0, regime_reading=reading).fit(X_TRAIN_BIG, y, regime=on)
+    mean, p, std = m.predict_with_regime(X_TEST, with_std=True)
+    np.testing.assert_array_equal(mean, m.predict(X_TEST))
+    np.testing.assert_array_equal(p, m.predict_proba_regime(X_TEST))
+    np.testing.assert_array_equal(std, m.predict_std(X_TEST))
+    fast = m.predict_with_regime(X_TEST)
+    np.testing.assert_array_equal(fast[0], mean)
+    np.testing.assert_array_equal(fast[1], p)
+    assert fast[2] is None
+
+
+def test_the_predicted_study_reads_one_pass_as_the_separate_calls(smooth_fits):
+    """SurrogateStudy: the lower confidence bounds and the regime margin from one pass per metamodel equal
+    the predictions, deviations and probabilities asked for one by one."""
+    from pipeline.moo.predicted import SurrogateStudy
+
+    y, on = two_regimes(X_TRAIN_BIG)
+    f1 = make_surrogate("gp_regimes", LO, HI, seed=0).fit(X_TRAIN_BIG, y, regime=on)
+    f2 = smooth_fits["gp"]
+    study = SurrogateStudy({"f1": f1, "f2": f2}, CTX, optimism=1.5, max_stop_probability=0.3)
+    out = study.evaluate(X_TEST)
+    np.testing.assert_array_equal(out["f1"], f1.predict(X_TEST) - 1.5 * f1.predict_std(X_TEST))
+    np.testing.assert_array_equal(out["f2"], f2.predict(X_TEST) - 1.5 * f2.predict_std(X_TEST))
+    np.testing.assert_array_equal(out["G"][:, -1], f1.predict_proba_regime(X_TEST) - 0.3)
+    plain = SurrogateStudy({"f1": f1, "f2": f2}, CTX).evaluate(X_TEST)
+    np.testing.assert_array_equal(plain["f1"], f1.predict(X_TEST))
