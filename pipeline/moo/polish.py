@@ -51,11 +51,15 @@ def _polish_level(study, scal, x0, level, method):
         x[ints] = level
         return x[None, :]
 
+    seen = {}  # SLSQP asks for the objective and the constraints at the same points (finite differences too)
+
     def parts(u):
-        p = study.evaluate(design(u))
-        F = objective_matrix(p, study.names)
-        G = np.hstack([p["G"], scal.constraint(F)])[0]
-        return float(scal.value(F)[0]), G
+        key = np.asarray(u, dtype=float).tobytes()
+        if key not in seen:
+            p = study.evaluate(design(u))
+            F = objective_matrix(p, study.names)
+            seen[key] = (float(scal.value(F)[0]), np.hstack([p["G"], scal.constraint(F)])[0])
+        return seen[key]
 
     u0 = np.clip((x0[cont] - lo) / span, 0.0, 1.0)
     bounds = [(0.0, 1.0)] * len(cont)
