@@ -109,6 +109,7 @@ optimize:
   pop_size: 100
   n_gen: 200
   restarts: 3             # NSGA-II runs pooled (the others from random populations, seeds seed + 1, ...): one run misses a branch of the front about half the time
+  n_jobs: 2               # processes the pooled runs share (same results for any value)
   seed: 2025
   selection: knee         # knee | weighted | f1_bound | f2_bound
   weights: [0.5, 0.5]

@@ -127,7 +127,9 @@ _NODES: tuple[Node, ...] = (  # in reading order; GRAPH is their run order
          params=("fit",), code=("stages/fit.py", "surrogates/*.py", "jsonable.py")),
     Node("optimize", "pipeline.stages.optimize:run",
          inputs=("metamodels_initial",), outputs=("pareto_initial.csv", "optimum_initial.json"),
-         params=("optimize",), code=("stages/optimize.py", "moo/*.py", "jsonable.py")),
+         params=("optimize.pop_size", "optimize.n_gen", "optimize.restarts", "optimize.seed", "optimize.selection",
+                 "optimize.weights", "optimize.bound", "optimize.polish", "optimize.decision_share"),  # n_jobs: same results
+         code=("stages/optimize.py", "moo/*.py", "jsonable.py")),
     Node("refine", "pipeline.stages.refine:run",
          inputs=("responses.parquet", "metamodels_initial", "pareto_initial.csv", "optimum_initial.json"),
          outputs=("infill.parquet", "refine_history.csv", "metamodels", "pareto.csv", "optimum.json"),

@@ -108,6 +108,7 @@ class OptimizeSection(_Section):
     # NSGA-II runs pooled (pipeline.moo.nsga.pooled_nsga2): the first from the given start, the others from random
     # populations (seeds seed + 1, ...); one run misses a branch of the front about half the time
     restarts: int = Field(3, ge=1)
+    n_jobs: int = Field(2, ge=1)  # processes the pooled runs share (not in the lineage: same results)
     seed: int = 2025
     # knee | weighted | <objective>_bound (pipeline.moo.selection; checked against the problem's objectives)
     selection: str = "knee"

@@ -6,9 +6,10 @@ on computing their batch. Two measures:
 
 - :func:`stop_workers`: the CLI calls it on Ctrl-C and SIGTERM, and stops
   the workers at once, also mid-batch (the finished batches are on disk);
-- :func:`watch_owner`: the initializer of simulate's workers, a thread that
-  ends the worker when the process that started it is gone, so a ``kill -9``
-  of the run takes its workers with it within a second.
+- :func:`watch_owner`: the initializer of simulate's workers (and of
+  :func:`parallel_map`'s), a thread that ends the worker when the process
+  that started it is gone, so a ``kill -9`` of the run takes its workers
+  with it within a second.
 """
 from __future__ import annotations
 
@@ -50,3 +51,18 @@ def watch_owner(owner_pid: int):
         os._exit(1)  # reparented: the run is gone, and nobody reads this worker's result
 
     threading.Thread(target=watch, name="isu-owner-watch", daemon=True).start()
+
+
+def parallel_map(function, items, n_jobs):
+    """``[function(item) for item in items]`` in up to ``n_jobs`` loky worker processes, in order.
+
+    The workers end with this process (:func:`watch_owner`); with ``n_jobs`` <= 1 or one item it runs here.
+    ``function`` and the items must be picklable (a module-level function).
+    """
+    items = list(items)
+    if n_jobs <= 1 or len(items) <= 1:
+        return [function(item) for item in items]
+    from joblib import Parallel, delayed
+
+    return Parallel(n_jobs=min(int(n_jobs), len(items)), backend="loky", initializer=watch_owner,
+                    initargs=(os.getpid(),))(delayed(function)(item) for item in items)

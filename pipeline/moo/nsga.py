@@ -14,6 +14,7 @@ import numpy as np
 from .fronts import non_dominated
 from .predicted import SurrogateStudy, objective_matrix, violation
 from .repair import integer_repair
+from ..workers import parallel_map
 
 #: Objective value given to a design whose prediction is not finite (pymoo sorts it last).
 NONFINITE_OBJECTIVE = 1e30
@@ -89,7 +90,8 @@ def run_nsga2(study, section, start=None, n_gen=None):
 
 def pooled_nsga2(study, section, start=None, n_gen=None):
     """NSGA-II ``section.restarts`` times, the final populations pooled; returns (X, F, G, stats) as
-    :func:`run_nsga2`.
+    :func:`run_nsga2`. The runs share ``section.n_jobs`` processes (each run is seeded: the same result for
+    any number).
 
     The first run starts from ``start`` (the refine rounds' last front) with
     ``n_gen`` generations; the others from random populations (seeds
@@ -106,9 +108,9 @@ def pooled_nsga2(study, section, start=None, n_gen=None):
     otherwise lift onto the front; so the next round starts from a front of
     the usual size.
     """
-    runs = [run_nsga2(study, section, start=start, n_gen=n_gen)]
-    for r in range(1, int(section.restarts)):
-        runs.append(run_nsga2(study, section.model_copy(update={"seed": int(section.seed) + r})))
+    jobs = [(study, section, start, n_gen)] + [(study, section.model_copy(update={"seed": int(section.seed) + r}),
+                                                None, None) for r in range(1, int(section.restarts))]
+    runs = parallel_map(_run, jobs, section.n_jobs)
     if len(runs) == 1:
         return runs[0]
     X, F, G = (np.vstack([run[k] for run in runs]) for k in range(3))
@@ -120,6 +122,11 @@ def pooled_nsga2(study, section, start=None, n_gen=None):
              "runs": [{k: v for k, v in run[3].items() if k != "time_s"} for run in runs],
              "time_s": round(sum(run[3]["time_s"] for run in runs), 3)}
     return X[keep], F[keep], G[keep], stats
+
+
+def _run(job):
+    """One of :func:`pooled_nsga2`'s runs (a worker's call): ``run_nsga2(study, section, start, n_gen)``."""
+    return run_nsga2(*job)
 
 
 def _crowding_survivors(X, F, n, seed):

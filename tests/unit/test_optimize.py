@@ -30,7 +30,8 @@ from pipeline.moo.nsga import extract_front, make_repair, pooled_nsga2, run_nsga
 from pipeline.moo.predicted import SurrogateStudy
 from pipeline.moo.optimum import optimize
 
-CFG = parse_config({"optimize": {"pop_size": 60, "n_gen": 100, "seed": 11}})
+# n_jobs 1: the recording metamodels count the designs they are asked about in this process
+CFG = parse_config({"optimize": {"pop_size": 60, "n_gen": 100, "seed": 11, "n_jobs": 1}})
 CTX = problem_of(CFG)
 LO, HI = CTX.lower, CTX.upper
 P = sun2025()
@@ -305,6 +306,14 @@ def test_pooled_runs_keep_every_runs_extremes_in_a_front_of_the_usual_size():
     one, ref = pooled_nsga2(study, section(pop_size=24, n_gen=20, restarts=1)), runs[0]
     np.testing.assert_array_equal(one[0], ref[0])
     np.testing.assert_array_equal(one[1], ref[1])
+
+
+def test_pooled_runs_in_worker_processes_give_the_same_front():
+    study = SurrogateStudy(models(), CTX)
+    here = pooled_nsga2(study, section(pop_size=24, n_gen=20, restarts=3, n_jobs=1))
+    workers = pooled_nsga2(study, section(pop_size=24, n_gen=20, restarts=3, n_jobs=2))
+    for a, b in zip(here[:3], workers[:3]):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_missing_objective_metamodel_says_what_to_do():
