@@ -1,24 +1,29 @@
-"""The refine stage's walk replayed on finished runs: what a change of the walk is worth, in a minute.
+"""The refine stage's walk and gaps replayed on finished runs: what a change of either is worth, in a minute.
 
 The walk (:func:`pipeline.stages.refine_walk.walk_extremes`, the ``anchor``
-designs of ``infill.parquet``) comes last in refine: everything before it (the
-samples, the rounds, the front check and the final designs) does not depend on
-it. This script takes each run folder's designs before the walk, runs the walk
-of the current code on them (the full model on the designs it plans, in
-parallel; nothing is written), and prints the hypervolume of the verified
-front before the walk, after the run's own walk and after the replay, with
-each one's share of a best known hypervolume and the replay's exclusive
-contribution per walker. With the code the run was made with, the replay
-repeats the run's walk design for design. Six seeds of the paper study take
-about 20 s, where ``make replicates`` and the default seed take about 13 minutes.
+designs of ``infill.parquet``) and then the gaps (:func:`pipeline.stages.
+refine_gaps.fill_gaps`, the ``gap`` designs) come last in refine: everything
+before them (the samples, the rounds, the front check and the final designs)
+does not depend on them. This script takes each run folder's designs before
+the walk, runs the walk and the gaps of the current code on them (the full
+model on the designs they plan, in parallel; nothing is written), and prints
+the hypervolume of the verified front before the walk, after the run's own
+walk and gaps and after the replay's walk and its gaps, with each one's share
+of a best known hypervolume and the replay's exclusive contribution per
+walker. With the code the run was made with, the replay repeats the run's
+walk and gaps design for design. Six seeds of the paper study take about
+30 s, where ``make replicates`` and the default seed take about 8 minutes.
 
     .venv/bin/python benchmarks/walk_replay.py [--config configs/paper.yaml] [--seeds 2025 1 2 3 4 5]
-        [--designs 56] [--best 7170] [--set refine.walk_minimax=true]
+        [--designs 56] [--gaps 20] [--best 7170] [--set refine.walk_minimax=true]
 
 ``--seeds``: the sample seeds of the run folders (``<run>`` for the config's
 own seed, ``<run>-seed<k>`` for the others, as ``make replicates`` names
 them; ``make all`` and ``make replicates`` first). ``--designs``: the walk's
-budget (default: as many as the run's walk had). ``--set``: config overrides for the replay (the run folders are the
+budget (default: as many as the run's walk had); ``--gaps``: the gaps' (default:
+as many as the run's gap designs); ``--reserve``: the run's walk and gaps
+shared anew, the gaps keeping this many of them (the walk the rest, up to
+``--designs``). ``--set``: config overrides for the replay (the run folders are the
 config's own). ``--best``: the hypervolume
 the shares are taken of (default: the config's
 ``replicates.reference_hypervolume``, 7,170 for the paper study: the best
@@ -36,6 +41,8 @@ def main():
     ap.add_argument("--config", default="configs/paper.yaml")
     ap.add_argument("--seeds", type=int, nargs="+", default=[2025, 1, 2, 3, 4, 5])
     ap.add_argument("--designs", type=int, help="the walk's budget (default: the run's walk's designs)")
+    ap.add_argument("--gaps", type=int, help="the gaps' budget (default: the run's gap designs)")
+    ap.add_argument("--reserve", type=int, help="the run's walk and gaps shared anew: the gaps keep this many")
     ap.add_argument("--best", type=float, help="the hypervolume the shares are of (default: the config's "
                     "replicates.reference_hypervolume)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -54,6 +61,7 @@ def main():
     from pipeline.problems import problem_of
     from pipeline.replicates import seed_config
     from pipeline.stages.refine import INFILL_CHUNK, front_hypervolume
+    from pipeline.stages.refine_gaps import fill_gaps
     from pipeline.stages.refine_walk import walk_extremes
 
     try:
@@ -82,8 +90,11 @@ def main():
                 return front_hypervolume(table, ref, problem)
 
             walked = infill["reason"].str.startswith("anchor").to_numpy()
-            before = pd.concat([responses, infill[~walked].drop(columns=["round", "reason"])], ignore_index=True)
-            run_walk = pd.concat([before, infill[walked].drop(columns=["round", "reason"])], ignore_index=True)
+            gapped = infill["reason"].str.startswith("gap").to_numpy()
+            before = pd.concat([responses, infill[~walked & ~gapped].drop(columns=["round", "reason"])],
+                               ignore_index=True)
+            run_last = pd.concat([before, infill[walked | gapped].drop(columns=["round", "reason"])],
+                                 ignore_index=True)
 
             def full_model(X, reasons, first_id, round_no):
                 ids = np.arange(first_id, first_id + len(X))
@@ -93,18 +104,26 @@ def main():
                 return resp.assign(round=np.int64(round_no), reason=list(reasons))
 
             budget = int(walked.sum()) if args.designs is None else args.designs
+            gap_budget = int(gapped.sum()) if args.gaps is None else args.gaps
+            if args.reserve is not None:
+                total = int(walked.sum() + gapped.sum())
+                gap_budget = min(args.reserve, total)
+                budget = min(budget if args.designs is not None else total, total - gap_budget)
             t0 = time.perf_counter()
-            walk = walk_extremes(before, int(run_walk["sample_id"].max()) + 1, 0, cfg.refine, problem, full_model,
-                                 ref, budget)
-            seconds = time.perf_counter() - t0
+            first = int(run_last["sample_id"].max()) + 1
+            walk = walk_extremes(before, first, 0, cfg.refine, problem, full_model, ref, budget)
             after = pd.concat([before, walk.drop(columns=["round", "reason"])], ignore_index=True)
+            gaps = fill_gaps(after, first + len(walk), 1000, cfg.refine, problem, full_model, ref, gap_budget)
+            seconds = time.perf_counter() - t0
+            last = pd.concat([after, gaps.drop(columns=["round", "reason"])], ignore_index=True)
             walker = walk["reason"].str.extract(r"walk from the ([^,]+),")[0].to_numpy()
-            exclusive = {w: hv(after) - hv(after.drop(index=len(before) + np.flatnonzero(walker == w)))
+            exclusive = {w: hv(last) - hv(last.drop(index=len(before) + np.flatnonzero(walker == w)))
                          for w in dict.fromkeys(walker)}
-            shares.append(hv(after) / best)
+            shares.append(hv(last) / best)
             print(f"{name}: before the walk {hv(before):.1f} ({hv(before) / best:.4f}); the run's walk of "
-                  f"{int(walked.sum())} {hv(run_walk):.1f} ({hv(run_walk) / best:.4f}); the replay of "
-                  f"{len(walk)} {hv(after):.1f} ({shares[-1]:.4f}) in {seconds:.1f} s; exclusive per walker: "
+                  f"{int(walked.sum())} and {int(gapped.sum())} gaps {hv(run_last):.1f} ({hv(run_last) / best:.4f}); "
+                  f"the replay's walk of {len(walk)} {hv(after):.1f} ({hv(after) / best:.4f}), with {len(gaps)} gaps "
+                  f"{hv(last):.1f} ({shares[-1]:.4f}) in {seconds:.1f} s; exclusive per walker: "
                   + ", ".join(f"{w} {g:.1f}" for w, g in exclusive.items()), flush=True)
     print(f"replay's share of {best:g}: min {min(shares):.4f}, mean {np.mean(shares):.4f} over "
           f"{len(shares)} runs")

@@ -121,7 +121,7 @@ refine:                   # adaptive infill between optimize and verify (pipelin
   max_rounds: 6           # 0: refine off (the final front and optimum are the initial ones)
   batch_size: 10          # designs simulated per round: the chosen point, front points spread along it, ...
   boundary_designs: 2     # ... and up to this many near the predicted regime boundary (with a regime classifier)
-  max_designs: 96         # infill budget: the rounds, the final and the anchor designs (samples 380 + infill + front check 20 + verified <= 500, half the audit's)
+  max_designs: 96         # infill budget: the rounds, the final, anchor and gap designs (samples 380 + infill + front check 20 + verified <= 500, half the audit's)
   tol_f1: 0.01            # converged: |relative error| at the chosen point (predicted before it was simulated)
   tol_f2: 0.01            #   within these for both objectives ...
   hv_share: 0.005         #   ... and the verified front's hypervolume grew by less than this share in the round
@@ -132,8 +132,9 @@ refine:                   # adaptive infill between optimize and verify (pipelin
   n_jobs: 2               # parallel simulations (same results for any value)
   seed: 2025              # the perturbations searched for boundary and miss designs
   miss_designs: 2         # designs around a refuted proposal (error above tol_f1 / tol_f2) in the next round
-  final_designs: 30       # after the rounds, what is left of max_designs (up to this many): front designs by hypervolume gain, then the regime boundary
-  anchor_designs: 56      # kept from max_designs for last (the final picks get what the rounds leave beyond it): a compass search on the full model from the verified front's extremes and knee (pipeline/moo/walk.py)
+  final_designs: 30       # after the rounds, what is left of max_designs beyond the anchor and gap designs (up to this many): front designs by the final metamodels' hypervolume gain, then the regime boundary
+  anchor_designs: 56      # kept from max_designs for last: a compass search on the full model from the verified front's extremes and knee (pipeline/moo/walk.py)
+  gap_designs: 10         # kept from max_designs for the very last (what the walk leaves, up to this many): designs halfway across the verified front's largest gaps, in the metamodels' inputs (pipeline/moo/gaps.py)
   walk_minimax: false     # true: the f2 walker also takes trust-region steps along the kink of the nine side forces (pipeline/moo/minimax.py; README: measured on eleven seeds)
   proposal_stop_probability: 0.2  # the rounds' proposals keep this margin from the regime boundary (predicted stop probability)
   optimism: 1.0           # front designs by the hypervolume gain of their lower confidence bound (prediction - optimism x std)

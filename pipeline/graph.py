@@ -136,7 +136,8 @@ _NODES: tuple[Node, ...] = (  # in reading order; GRAPH is their run order
          params=("refine.max_rounds", "refine.batch_size", "refine.boundary_designs", "refine.max_designs",
                  "refine.tol_f1", "refine.tol_f2", "refine.hv_share", "refine.uncertain_band", "refine.seed",
                  "refine.n_gen", "refine.hyperparameters", "refine.hyperparameters_after_miss", "refine.miss_designs", "refine.refuted_radius",
-                 "refine.optimism", "refine.final_designs", "refine.anchor_designs", "refine.walk_minimax",
+                 "refine.optimism", "refine.final_designs", "refine.anchor_designs", "refine.gap_designs",
+                 "refine.walk_minimax",
                  "refine.proposal_stop_probability",
                  "verify.verify_front", "verify.front_points",  # the front check
                  "audit.reference_factor", "audit.reference_point"),  # n_jobs: same results

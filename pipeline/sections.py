@@ -150,9 +150,12 @@ class RefineSection(_Section):
     seed: int = 2025  # the perturbations that look for boundary and miss designs
     miss_designs: int = Field(2, ge=0)  # designs around a refuted proposal in the next round (of batch_size)
     final_designs: int = Field(30, ge=0)  # after the rounds, within max_designs: by hypervolume gain, then the boundary
-    # last, within max_designs (kept from final_designs): a compass search on the full model from the verified
+    # last, within max_designs (kept from final_designs, as gap_designs): a compass search on the full model from the verified
     # front's extremes and its knee, each step kept when it adds hypervolume (pipeline.moo.walk); 0: off
     anchor_designs: int = Field(40, ge=0)
+    # kept from max_designs for the very last, after the walk (what it leaves, up to this many): the designs
+    # halfway across the largest gaps of the verified front, in the model's inputs (pipeline.moo.gaps); 0: off
+    gap_designs: int = Field(0, ge=0)
     # the walker from the extreme of an objective that is the largest of per-condition parts (the ISU's f2) also
     # plans a trust-region minimax step on linear models of the parts (pipeline.moo.minimax), along the kink
     walk_minimax: bool = False

@@ -67,7 +67,7 @@ Then the metamodels propose and the full model decides. A front check
 simulates ``verify.front_points`` points spread along the last predicted
 front (those not simulated yet: the points the verify stage checks) with the
 ``final`` designs (what is left of ``max_designs`` after the rounds, less
-``anchor_designs``, up to ``final_designs``: front designs by the final
+``anchor_designs`` and ``gap_designs``, up to ``final_designs``: front designs by the final
 metamodels' hypervolume gain, then the regime boundary). Last, the
 ``anchor`` designs (up to ``anchor_designs``, within ``max_designs``): a
 compass search on the full model itself (:class:`pipeline.moo.walk.
@@ -78,10 +78,15 @@ integer variable) and keeping a step when its full-model objectives add
 hypervolume to the verified front: the front's tails are where the
 metamodels are least trustworthy (a corner the sample hardly saw; a regime
 boundary the front runs along, where the best designs sit just short of it),
-so the picks by prediction stop short there. The **recommendation** is the
+so the picks by prediction stop short there. Then the ``gap`` designs (what
+the walk leaves of ``max_designs``, up to ``gap_designs``): the designs halfway
+across the largest gaps between neighbours of the verified front, halfway in
+the model's inputs (:mod:`pipeline.moo.gaps`,
+:func:`pipeline.stages.refine_gaps.fill_gaps`): the walk stretches the
+front's ends, the gaps fill what lies between. The **recommendation** is the
 selection rule (``optimize.selection``) applied to the verified front of
-every design the run simulated (samples, infill, front check, final and
-anchor designs), with the **decision set**: the verified-front designs within
+every design the run simulated (samples, infill, front check, final, anchor
+and gap designs), with the **decision set**: the verified-front designs within
 ``optimize.decision_share`` of the front's range of it in every objective.
 ``optimum.json`` holds the recommendation (its full-model values, the final
 metamodels' predictions at it) and, under ``proposal``, the metamodels' last
@@ -106,12 +111,13 @@ from ..problem import objective_names
 from ..surrogates.fitting import Metamodels, refit
 from .refine_plan import _unit, plan_final, plan_round
 from .refine_record import _record
+from .refine_gaps import fill_gaps
 from .refine_walk import walk_extremes
 
 #: Designs per worker call of the round's simulations (a round is small: one or two designs per call).
 INFILL_CHUNK = 2
 #: Why a design was added (``infill.parquet`` ``reason``), in the order a round plans them.
-REASONS = ("proposal", "miss", "boundary", "front", "front_check", "final", "anchor")
+REASONS = ("proposal", "miss", "boundary", "front", "front_check", "final", "anchor", "gap")
 
 
 
@@ -358,7 +364,8 @@ def refine(responses, models, pareto, optimum, section, problem, full_model):
 
 def _after_rounds(models, pareto, data, infill, first_id, round_no, added, section, problem, full_model, ref):
     """The front check with the final designs (round ``round_no``), then the walk from the front's extremes
-    (rounds from ``round_no + 1``): (data, infill parts, the summary's counts)."""
+    (rounds from ``round_no + 1``), then the gaps of the front (the rounds after the walk's): (data, infill
+    parts, the summary's counts)."""
     check = front_check(models, pareto, data, first_id, round_no, section, problem, full_model, ref,
                         section.max_designs - added)
     data = pd.concat([data, check.drop(columns=["round", "reason"])], ignore_index=True)
@@ -366,9 +373,14 @@ def _after_rounds(models, pareto, data, infill, first_id, round_no, added, secti
     walk = walk_extremes(data, first_id + len(check), round_no + 1, section, problem, full_model, ref,
                          min(section.anchor_designs, section.max_designs - spent))
     data = pd.concat([data, walk.drop(columns=["round", "reason"])], ignore_index=True)
+    gap_round = int(walk["round"].max()) + 1 if len(walk) else round_no + 1
+    gaps = fill_gaps(data, first_id + len(check) + len(walk), gap_round, section, problem, full_model, ref,
+                     min(section.gap_designs, section.max_designs - spent - len(walk)))
+    data = pd.concat([data, gaps.drop(columns=["round", "reason"])], ignore_index=True)
     counts = {"front_check_designs": int((check["reason"] == "front_check").sum()),
-              "final_designs": int(check["reason"].str.startswith("final").sum()), "anchor_designs": int(len(walk))}
-    return data, [*infill, check, walk], counts
+              "final_designs": int(check["reason"].str.startswith("final").sum()), "anchor_designs": int(len(walk)),
+              "gap_designs": int(len(gaps))}
+    return data, [*infill, check, walk, gaps], counts
 
 
 def front_check(models, pareto, data, first_id, round_no, section, problem, full_model, ref, budget):

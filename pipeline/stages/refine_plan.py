@@ -200,7 +200,8 @@ def _candidates(models, pareto, verified_X, section, problem, exclude, seed):
 def plan_final(models, pareto, data, round_no, section, problem, ref, budget, front_rows):
     """The designs simulated after the rounds: ``verify.front_points`` points spread along the final front
     (``front_rows``, the verify stage's rule; reason ``front_check``) and up to ``refine.final_designs``
-    (within ``budget``, less the ``refine.anchor_designs`` kept for the walk that follows them) front designs
+    (within ``budget``, less the ``refine.anchor_designs`` and ``refine.gap_designs`` kept for the walk and the
+    gaps that follow them) front designs
     by the hypervolume gain of the final metamodels' bound, then, where they see no gain left, designs on the
     predicted regime boundary next to the verified front (``final``).
 
@@ -213,7 +214,7 @@ def plan_final(models, pareto, data, round_no, section, problem, ref, budget, fr
     if vsec.verify_front and len(pareto):
         for x in _designs(pareto, problem)[front_rows(pareto, vsec.front_points)]:
             batch.add(x, "front_check")
-    k = min(section.final_designs, max(budget - section.anchor_designs, 0))
+    k = min(section.final_designs, max(budget - section.anchor_designs - section.gap_designs, 0))
     if k > 0 and len(pareto):
         rows = verified_front(data, objective_names(problem), problem.space.names)
         cand = _candidates(models, pareto, _designs(data, problem)[rows], section, problem, None,
