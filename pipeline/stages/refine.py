@@ -104,15 +104,13 @@ import pandas as pd
 
 from ..evaluation import baseline_objectives, simulate
 from ..moo import hypervolume, reference_from, verified_front
-from ..moo.fronts import front_rows
 from ..moo.infill import zone_radius
 from ..moo.optimum import optimize
 from ..problem import objective_names
 from ..surrogates.fitting import Metamodels, refit
-from .refine_plan import _unit, plan_final, plan_round
+from .refine_after import after_rounds
+from .refine_plan import _unit, plan_round
 from .refine_record import _record
-from .refine_gaps import fill_gaps
-from .refine_walk import walk_extremes
 
 #: Designs per worker call of the round's simulations (a round is small: one or two designs per call).
 INFILL_CHUNK = 2
@@ -349,7 +347,7 @@ def refine(responses, models, pareto, optimum, section, problem, full_model):
         history.append(row)
         if status is not None:
             break
-    data, infill, extra = _after_rounds(models, pareto, data, infill, next_id, len(history) + 1, added, section,
+    data, infill, extra = after_rounds(models, pareto, data, infill, next_id, len(history) + 1, added, section,
                                         problem, full_model, ref)
     infill = pd.concat(infill, ignore_index=True)
     history = pd.DataFrame(history, columns=history_columns(names))
@@ -360,38 +358,6 @@ def refine(responses, models, pareto, optimum, section, problem, full_model):
                "reference_point": dict(zip(names, map(float, ref))), "reference_rule": rule}
     record = _record(optimum, infill, history, summary, data, responses, models, pareto, problem)
     return infill, history, models, pareto, record
-
-
-def _after_rounds(models, pareto, data, infill, first_id, round_no, added, section, problem, full_model, ref):
-    """The front check with the final designs (round ``round_no``), then the walk from the front's extremes
-    (rounds from ``round_no + 1``), then the gaps of the front (the rounds after the walk's): (data, infill
-    parts, the summary's counts)."""
-    check = front_check(models, pareto, data, first_id, round_no, section, problem, full_model, ref,
-                        section.max_designs - added)
-    data = pd.concat([data, check.drop(columns=["round", "reason"])], ignore_index=True)
-    spent = added + int(check["reason"].str.startswith("final").sum())
-    walk = walk_extremes(data, first_id + len(check), round_no + 1, section, problem, full_model, ref,
-                         min(section.anchor_designs, section.max_designs - spent))
-    data = pd.concat([data, walk.drop(columns=["round", "reason"])], ignore_index=True)
-    gap_round = int(walk["round"].max()) + 1 if len(walk) else round_no + 1
-    gaps = fill_gaps(data, first_id + len(check) + len(walk), gap_round, section, problem, full_model, ref,
-                     min(section.gap_designs, section.max_designs - spent - len(walk)))
-    data = pd.concat([data, gaps.drop(columns=["round", "reason"])], ignore_index=True)
-    counts = {"front_check_designs": int((check["reason"] == "front_check").sum()),
-              "final_designs": int(check["reason"].str.startswith("final").sum()), "anchor_designs": int(len(walk)),
-              "gap_designs": int(len(gaps))}
-    return data, [*infill, check, walk, gaps], counts
-
-
-def front_check(models, pareto, data, first_id, round_no, section, problem, full_model, ref, budget):
-    """The designs after the rounds (:func:`~pipeline.stages.refine_plan.plan_final`), simulated with
-    ``round`` = ``round_no``."""
-    names = objective_names(problem)
-    X, reasons = plan_final(models, pareto, data, round_no, section, problem, ref, budget,
-                            lambda table, k: front_rows(table, k, names))
-    if not len(X):
-        return data.iloc[:0].assign(round=np.int64(round_no), reason="")
-    return full_model(X, reasons, first_id, round_no)
 
 
 def run(inputs, section, problem, round_stores):
