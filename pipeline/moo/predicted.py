@@ -74,11 +74,15 @@ class SurrogateStudy:
         n_limits = sum((lim.lower is not None) + (lim.upper is not None) for lim in (*self.limits, *self.exact))
         self.n_constr = n_limits + (self.exclude is not None) + (self.classifier is not None)
 
-    def _predict(self, name, X):
-        y = np.asarray(self.models[name].predict(X), dtype=float).reshape(-1)
-        if y.shape[0] != X.shape[0]:
-            raise StageError(f"metamodel {name!r} returned {y.shape[0]} values for {X.shape[0]} designs")
+    @staticmethod
+    def _values(name, y, n):
+        y = np.asarray(y, dtype=float).reshape(-1)
+        if y.shape[0] != n:
+            raise StageError(f"metamodel {name!r} returned {y.shape[0]} values for {n} designs")
         return y
+
+    def _predict(self, name, X):
+        return self._values(name, self.models[name].predict(X), len(X))
 
     def _predict_objective(self, name, X):
         """(prediction, stop probability or None, std or None) of objective ``name`` at ``X``: one pass of a
@@ -93,10 +97,7 @@ class SurrogateStudy:
         else:
             y, p = model.predict(X), None
             std = model.predict_std(X) if self.optimism and callable(getattr(model, "predict_std", None)) else None
-        y = np.asarray(y, dtype=float).reshape(-1)
-        if y.shape[0] != n:
-            raise StageError(f"metamodel {name!r} returned {y.shape[0]} values for {n} designs")
-        return (y, None if p is None else np.asarray(p, float).reshape(-1),
+        return (self._values(name, y, n), None if p is None else np.asarray(p, float).reshape(-1),
                 None if std is None else np.asarray(std, float).reshape(-1))
 
     def evaluate(self, X):
