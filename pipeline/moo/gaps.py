@@ -42,6 +42,15 @@ def front_gaps(F):
     return order, np.maximum(np.diff(G[:, 0]), 0.0) * np.maximum(-np.diff(G[:, 1]), 0.0)
 
 
+def input_scaler(space, features=None):
+    """``scale(X) -> ndarray (n, k)``: designs in the model's inputs, scaled to their bounds (the features'
+    when given, else the design space's unit cube)."""
+    if features is None:
+        return lambda X: space.to_unit(np.atleast_2d(X))
+    lo, hi = np.asarray(features.lower, float), np.asarray(features.upper, float)
+    return lambda X: (features(np.atleast_2d(X)) - lo) / (hi - lo)
+
+
 def midpoint(a, b, space, features=None):
     """The design halfway between designs ``a`` and ``b`` in the model's inputs.
 
@@ -63,11 +72,7 @@ def midpoint(a, b, space, features=None):
 
     a, b = (np.asarray(v, dtype=float).reshape(-1) for v in (a, b))
     cont = ~np.asarray(space.integer, bool)
-    if features is None:
-        scale = lambda X: space.to_unit(np.atleast_2d(X))
-    else:
-        lo, hi = np.asarray(features.lower, float), np.asarray(features.upper, float)
-        scale = lambda X: (features(np.atleast_2d(X)) - lo) / (hi - lo)
+    scale = input_scaler(space, features)
     target = 0.5 * (scale(a)[0] + scale(b)[0])
     U0 = 0.5 * (space.to_unit(a[None, :])[0] + space.to_unit(b[None, :])[0])
     best = None

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from ..moo import hypervolume, verified_front
-from ..moo.gaps import front_gaps, midpoint
+from ..moo.gaps import front_gaps, input_scaler, midpoint
 from ..moo.infill import is_new
 from ..problem import exact_ok, objective_names, problem_features
 from .refine_plan import FRONT_MIN_GAIN
@@ -31,11 +31,7 @@ def fill_gaps(data, first_id, round_no, section, problem, full_model, ref, budge
     if budget <= 0 or len(names) != 2 or not len(data):
         return empty
     space, features = problem.space, problem_features(problem)
-    if features is None:
-        inputs = lambda X: space.to_unit(np.atleast_2d(X))
-    else:
-        lo, hi = np.asarray(features.lower, float), np.asarray(features.upper, float)
-        inputs = lambda X: (features(np.atleast_2d(X)) - lo) / (hi - lo)
+    inputs = input_scaler(space, features)
     tried, out, k = set(), [], 0
     while k < budget:
         rows = verified_front(data, names, space.names)
